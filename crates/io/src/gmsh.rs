@@ -5,8 +5,10 @@
 //! node sets. Physical groups of volume elements are element sets (named by
 //! `$PhysicalNames`, else `physical_<tag>`). Node and element tags are the
 //! labels. Materials, node sets and data arrays travel as `$ElementData` /
-//! `$NodeData` views: `material`, `nset:<name>`, and the arrays' own names.
-//! Without a `material` view the elementary entity tag is the material id.
+//! `$NodeData` views: `nset:<name>` and the arrays' own names. Materials are
+//! physical groups `material_<id>` in 4.1 and elementary tags in 2.2; on
+//! reading, a `material` view wins over `material_<id>` groups, which win
+//! over the elementary entity tag.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -188,6 +190,14 @@ impl<'a> Cur<'a> {
 
 fn find(h: &[u8], n: &[u8]) -> Option<usize> {
     h.windows(n.len()).position(|w| w == n)
+}
+
+/// Name prefix of the physical group holding the elements of one material (`material_3`).
+const MATERIAL_GROUP: &str = "material_";
+
+/// The material id of a physical group named `material_<id>`.
+fn material_of_group(name: &str) -> Option<i32> {
+    name.strip_prefix(MATERIAL_GROUP)?.parse().ok()
 }
 
 /// A volume element as read: tag, kind, node tags (VTK order), entity tag, physical tags.
@@ -596,7 +606,11 @@ fn build(path: &Path, raw: Raw) -> Result<(Mesh, Vec<Warning>), Error> {
         cells.sort_unstable();
         cells.dedup();
         let name = raw.names.get(&(3, p)).cloned().unwrap_or_else(|| format!("physical_{p}"));
-        mesh.element_sets.insert(name, cells);
+        if let Some(m) = material_of_group(&name) {
+            cells.iter().for_each(|&c| mesh.materials[c] = m);
+        } else {
+            mesh.element_sets.insert(name, cells);
+        }
     }
     for ((dim, p), tags) in raw.lower {
         let mut idx: Vec<usize> = tags
@@ -708,20 +722,41 @@ pub(crate) fn write(mesh: &Mesh, path: &Path, v4: bool, binary: bool) -> Result<
         warnings
             .push(Warning::new("gmsh", "elements in several sets are written once per set (as Gmsh 2 does)"));
     }
-    // Entities (v4): one volume per distinct set signature.
+    // v4: each material is a physical group `material_<id>` too (tags after the sets), so every
+    // volume entity has a physical tag (meshio needs all or none) and the material comes first.
+    let mut material_ids: Vec<i32> = mesh.materials.clone();
+    material_ids.sort_unstable();
+    material_ids.dedup();
+    let material_tag = |m: i32| (set_names.len() + material_ids.binary_search(&m).unwrap_or(0) + 1) as i64;
+    if v4 {
+        for n in &set_names {
+            if material_of_group(n).is_some() {
+                warnings.push(Warning::new(
+                    "gmsh",
+                    format!("element set '{n}' will read back as a material (the name of a material group)"),
+                ));
+            }
+        }
+    }
+    // Entities (v4): one volume per distinct (material, set membership); physical tags material first.
     let mut signatures: Vec<Vec<i64>> = Vec::new();
     let entity: Vec<i64> = member
         .iter()
-        .map(|m| match signatures.iter().position(|s| s == m) {
-            Some(i) => i as i64 + 1,
-            None => {
-                signatures.push(m.clone());
-                signatures.len() as i64
+        .zip(&mesh.materials)
+        .map(|(m, &mat)| {
+            let mut sig = vec![material_tag(mat)];
+            sig.extend_from_slice(m);
+            match signatures.iter().position(|s| *s == sig) {
+                Some(i) => i as i64 + 1,
+                None => {
+                    signatures.push(sig);
+                    signatures.len() as i64
+                }
             }
         })
         .collect();
+    // Materials travel as material groups (v4) or elementary tags (v2), not as a data view.
     let mut data: Vec<(bool, String, usize, Vec<f64>)> = Vec::new();
-    data.push((false, MATERIAL.into(), 1, mesh.materials.iter().map(|&m| m as f64).collect()));
     for (name, set) in &mesh.node_sets {
         let mut v = vec![0.0; mesh.n_points()];
         set.iter().for_each(|&i| v[i] = 1.0);
@@ -751,10 +786,14 @@ pub(crate) fn write(mesh: &Mesh, path: &Path, v4: bool, binary: bool) -> Result<
             o.text("\n")?;
         }
         o.text("$EndMeshFormat\n")?;
-        if !set_names.is_empty() {
-            o.text(&format!("$PhysicalNames\n{}\n", set_names.len()))?;
-            for (i, n) in set_names.iter().enumerate() {
-                o.text(&format!("3 {} \"{}\"\n", i + 1, n.replace('"', "'")))?;
+        let mut names: Vec<String> = set_names.iter().map(|n| n.replace('"', "'")).collect();
+        if v4 {
+            names.extend(material_ids.iter().map(|m| format!("{MATERIAL_GROUP}{m}")));
+        }
+        if !names.is_empty() {
+            o.text(&format!("$PhysicalNames\n{}\n", names.len()))?;
+            for (i, n) in names.iter().enumerate() {
+                o.text(&format!("3 {} \"{n}\"\n", i + 1))?;
             }
             o.text("$EndPhysicalNames\n")?;
         }

@@ -240,7 +240,21 @@ fn export(path: &Path, vtk: model::Vtk) -> Result<(), Error> {
         .map_err(|e| invalid(path, format!("cannot encode VTK XML: {e}")))?;
     let mut text = Vec::new();
     xml.write(&mut text).map_err(|e| invalid(path, format!("cannot encode VTK XML: {e}")))?;
+    for name in ["connectivity", "offsets"] {
+        relabel_int64(&mut text, name);
+    }
     write_atomic(path, |w| std::io::Write::write_all(w, &text))
+}
+
+/// Relabels vtkio's `UInt64` cell array `name` as `Int64`, VTK's own id type (vtkIdType).
+///
+/// The bytes are the same for every index below 2^63; readers that promote UInt64 (meshio
+/// adds an Int64 offset and gets float64 connectivity) then see plain integers.
+fn relabel_int64(text: &mut Vec<u8>, name: &str) {
+    let from = format!("type=\"UInt64\" Name=\"{name}\"");
+    if let Some(at) = find(text, from.as_bytes()) {
+        text.splice(at..at + from.len(), format!("type=\"Int64\" Name=\"{name}\"").into_bytes());
+    }
 }
 
 /// Writes a `.vtu` (base64, zlib).

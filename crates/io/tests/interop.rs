@@ -24,8 +24,12 @@ fn python() -> PathBuf {
     p
 }
 
+/// Prints meshio's view of a file as JSON. meshio 5.3.5 has wedge15 readers and writers but
+/// no entry for it in `topological_dimension`, so building any wedge15 block raises
+/// KeyError 'wedge15' (meshio issues 1247 and 1505); the script adds that one entry.
 const DUMP: &str = r#"
 import json, sys, meshio
+meshio._mesh.topological_dimension.setdefault('wedge15', 3)
 m = meshio.read(sys.argv[1])
 out = {"points": m.points.tolist(), "cells": [[b.type, b.data.tolist()] for b in m.cells],
        "point_sets": sorted(m.point_sets.keys()), "cell_sets": sorted(k for k in m.cell_sets.keys() if not k.startswith("gmsh:"))}
@@ -94,14 +98,21 @@ fn compare(mesh: &Mesh, v: &serde_json::Value, vtk_order: bool, what: &str) {
     }
 }
 
+/// Every kind but those meshio cannot hold in the format: its Abaqus reader and writer have no
+/// pyramid (C3D5 is commented out of meshio's type table), so `.inp` goes without the pyramid.
+fn kinds_meshio_holds(format: MeshFormat) -> Vec<CellType> {
+    let all = CellType::ALL.iter().copied();
+    match format {
+        MeshFormat::Abaqus => all.filter(|&k| k != CellType::Pyramid5).collect(),
+        _ => all.collect(),
+    }
+}
+
 #[test]
-#[ignore = "known failing (issue 3): meshio 5 cannot read wedge15 from .vtu (KeyError), the catalog must follow what meshio supports"]
-fn known_failing_meshio_reads_every_volume_file_we_write() {
+#[ignore = "full suite: needs Python with meshio"]
+fn meshio_reads_every_volume_file_we_write() {
     let py = python();
     let dir = tempfile::tempdir().unwrap();
-    let mut mesh = catalog::mesh_of(CellType::ALL);
-    mesh.node_sets.insert("tips".into(), vec![3, 7]);
-    mesh.element_sets.insert("linear".into(), vec![0, 1, 2, 3]);
     for (format, name, vtk_order) in [
         (MeshFormat::Vtu, "m.vtu", true),
         (MeshFormat::VtkLegacy, "m.vtk", true),
@@ -111,6 +122,9 @@ fn known_failing_meshio_reads_every_volume_file_we_write() {
         (MeshFormat::Gmsh22, "a22.msh", false),
         (MeshFormat::Gmsh22Binary, "b22.msh", false),
     ] {
+        let mut mesh = catalog::mesh_of(&kinds_meshio_holds(format));
+        mesh.node_sets.insert("tips".into(), vec![3, 7]);
+        mesh.element_sets.insert("linear".into(), vec![0, 1, 2, 3]);
         let path = dir.path().join(name);
         meshmatch_io::write_mesh_as(&mesh, &path, format).unwrap();
         let v = meshio_dump(&py, &path);
@@ -140,16 +154,24 @@ meshio.write(d + "/mio.vtu", m, binary=True, compression="zlib")
 meshio.write(d + "/mio_ascii.vtu", m, binary=False)
 meshio.write(d + "/mio.vtk", m, binary=True)
 meshio.write(d + "/mio_ascii.vtk", m, binary=False)
-meshio.write(d + "/mio.inp", m)
-meshio.write(d + "/mio41.msh", m, file_format="gmsh", binary=False)
-meshio.write(d + "/mio41b.msh", m, file_format="gmsh", binary=True)
-meshio.write(d + "/mio22.msh", m, file_format="gmsh22", binary=False)
-meshio.write(d + "/mio22b.msh", m, file_format="gmsh22", binary=True)
+# meshio's Abaqus writer has no pyramid (KeyError 'pyramid'): the .inp gets the first three cells.
+meshio.Mesh(pts, cells[:3], cell_sets={"all": [np.array([0])] * 3}).write(d + "/mio.inp")
+# meshio's MSH 4.1 writer needs an entity per cell block (gmsh:dim_tags per point and
+# gmsh:geometrical per cell); physical group 1 "all" holds every cell.
+g = meshio.Mesh(pts, cells,
+    point_data={"gmsh:dim_tags": np.array([[3, i // 8 + 1] for i in range(32)])},
+    cell_data={"gmsh:geometrical": [np.array([k + 1]) for k in range(4)],
+               "gmsh:physical": [np.array([1])] * 4},
+    field_data={"all": np.array([1, 3])})
+meshio.write(d + "/mio41.msh", g, file_format="gmsh", binary=False)
+meshio.write(d + "/mio41b.msh", g, file_format="gmsh", binary=True)
+meshio.write(d + "/mio22.msh", g, file_format="gmsh22", binary=False)
+meshio.write(d + "/mio22b.msh", g, file_format="gmsh22", binary=True)
 "#;
 
 #[test]
-#[ignore = "known failing (issue 3): meshio fails writing pyramids in one format (KeyError pyramid)"]
-fn known_failing_we_read_every_volume_file_meshio_writes() {
+#[ignore = "full suite: needs Python with meshio"]
+fn we_read_every_volume_file_meshio_writes() {
     let py = python();
     let dir = tempfile::tempdir().unwrap();
     let out = Command::new(&py).args(["-c", WRITE]).arg(dir.path()).output().unwrap();
@@ -168,18 +190,21 @@ fn known_failing_we_read_every_volume_file_meshio_writes() {
         let path = dir.path().join(name);
         let mesh = meshmatch_io::read_mesh(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(mesh.n_points(), 32, "{name}");
-        let kinds: Vec<CellType> = mesh.cell_types.clone();
-        assert_eq!(
-            kinds,
-            vec![CellType::Hex8, CellType::Tet4, CellType::Wedge6, CellType::Pyramid5],
-            "{name}"
-        );
+        let mut kinds = vec![CellType::Hex8, CellType::Tet4, CellType::Wedge6, CellType::Pyramid5];
+        if name.ends_with(".inp") {
+            kinds.pop();
+        }
+        assert_eq!(mesh.cell_types, kinds, "{name}");
         assert_eq!(mesh.points[6], [1.0, 1.0, 1.2], "{name}");
+        if name.ends_with(".msh") {
+            assert_eq!(mesh.element_sets.get("all"), Some(&vec![0, 1, 2, 3]), "{name}");
+            assert_eq!(mesh.materials, vec![1, 2, 3, 4], "{name}: entity tags are the materials");
+        }
         let v = meshio_dump(&py, &path);
         compare(&mesh, &v, name.contains(".vt"), name);
         // Hex, tet and pyramid are valid; meshio's VTK wedges are wound as vtkWedge's docs say,
         // which VTK 9 (and meshmatch) count as inverted.
-        for i in [0, 1, 3] {
+        for i in [0, 1, 3].into_iter().filter(|&i| i < mesh.n_cells()) {
             assert!(common::corner_dets(&mesh, i).iter().all(|&d| d > 0.0), "{name}: cell {i}");
         }
         let wedge_ok = common::corner_dets(&mesh, 2).iter().all(|&d| d > 0.0);
@@ -204,8 +229,8 @@ fn feb_summary(path: &Path) -> (usize, usize, Vec<(String, usize)>) {
 }
 
 #[test]
-#[ignore = "known failing (issue 3): panics at a JSON unwrap on meshio's dump"]
-fn known_failing_face_atlas_survives_every_format() {
+#[ignore = "full suite: needs Python with meshio and ../shared/data"]
+fn face_atlas_survives_every_format() {
     let py = python();
     let data = common::shared_data().join("face-atlas");
     let mut atlas = meshmatch_io::read_mesh(&data.join("newface.node")).unwrap();

@@ -183,4 +183,15 @@ fn gmsh_every_version_and_encoding_keeps_everything() {
         assert_eq!(back, mesh, "{name}");
         assert_positive(&back, name);
     }
+    // 4.1: each material is a physical group, so every volume entity has a physical tag
+    // (meshio reads all-or-none) and the material tag comes first.
+    let text = std::fs::read_to_string(dir.path().join("a41.msh")).unwrap();
+    assert!(text.contains("3 3 \"material_1\"\n") && text.contains("3 9 \"material_7\"\n"), "{text}");
+    let entities = &text[text.find("$Entities").unwrap()..text.find("$EndEntities").unwrap()];
+    let rows: Vec<Vec<&str>> = entities.lines().skip(2).map(|l| l.split_whitespace().collect()).collect();
+    assert_eq!(rows.len(), 7, "one entity per (material, sets)");
+    for (i, r) in rows.iter().enumerate() {
+        let sets = if i < 4 { "1" } else { "2" };
+        assert_eq!(r[7..], ["2", &(i + 3).to_string(), sets, "0"], "entity {}", i + 1);
+    }
 }

@@ -19,6 +19,10 @@ fn vtu_round_trips_everything_it_can_hold() {
     assert!(meshmatch_io::write_mesh(&mesh, &path).unwrap().is_empty());
     let text = std::fs::read_to_string(&path).unwrap();
     assert!(text.contains("vtkZLibDataCompressor") && text.contains("format=\"binary\""), "{}", &text[..300]);
+    // VTK's own id type; meshio turns UInt64 connectivity into float64.
+    for name in ["connectivity", "offsets"] {
+        assert!(text.contains(&format!("type=\"Int64\" Name=\"{name}\"")), "{name}");
+    }
     assert_eq!(meshmatch_io::read_mesh(&path).unwrap(), mesh);
 }
 
