@@ -17,6 +17,8 @@ pub struct Hit {
 
 /// Number of queries one rayon task handles at least; fixed, so results never depend on the thread count.
 const BATCH_CHUNK: usize = 256;
+/// Batches at least this long are queried in Morton order (see [`query_batch_sorted`]).
+const SORT_MIN: usize = 4096;
 
 /// A distance to a patient point set or surface, queried at any point of space.
 pub trait DistanceField: Sync {
@@ -53,4 +55,53 @@ impl Default for Hit {
     fn default() -> Self {
         Hit { distance: f64::INFINITY, closest: [f64::NAN; 3], gradient: [0.0; 3], index: usize::MAX }
     }
+}
+
+/// Queries `xs` in Morton (Z-curve) order of the points, so that consecutive queries of a task
+/// touch the same part of a search tree and find it in cache; each result is stored at its own
+/// index, so the output equals the unsorted one bit for bit. Allocates a permutation and a buffer.
+pub(crate) fn query_batch_sorted<F: DistanceField + ?Sized>(field: &F, xs: &[[f64; 3]], out: &mut [Hit]) {
+    assert_eq!(xs.len(), out.len(), "query_batch: {} points but {} output slots", xs.len(), out.len());
+    let finite = xs.iter().all(|x| x.iter().all(|c| c.is_finite()));
+    if xs.len() < SORT_MIN || !finite {
+        out.par_chunks_mut(BATCH_CHUNK).zip(xs.par_chunks(BATCH_CHUNK)).for_each(|(out, xs)| {
+            for (o, &x) in out.iter_mut().zip(xs) {
+                *o = field.query(x);
+            }
+        });
+        return;
+    }
+    let [lo, hi] = crate::vec3::bounds(xs);
+    let scale: [f64; 3] = std::array::from_fn(|k| {
+        let e = hi[k] - lo[k];
+        if e > 0.0 { 1023.999 / e } else { 0.0 }
+    });
+    let mut order: Vec<(u32, u32)> = xs
+        .par_iter()
+        .with_min_len(BATCH_CHUNK)
+        .enumerate()
+        .map(|(i, x)| {
+            let q: [u32; 3] = std::array::from_fn(|k| ((x[k] - lo[k]) * scale[k]) as u32);
+            (spread(q[0]) | spread(q[1]) << 1 | spread(q[2]) << 2, i as u32)
+        })
+        .collect();
+    order.par_sort_unstable();
+    let mut sorted = vec![Hit::default(); xs.len()];
+    sorted.par_chunks_mut(BATCH_CHUNK).zip(order.par_chunks(BATCH_CHUNK)).for_each(|(hits, order)| {
+        for (h, &(_, i)) in hits.iter_mut().zip(order) {
+            *h = field.query(xs[i as usize]);
+        }
+    });
+    for (h, &(_, i)) in sorted.iter().zip(&order) {
+        out[i as usize] = *h;
+    }
+}
+
+/// Spreads the low 10 bits of `v` to every third bit (Morton code of one axis).
+fn spread(v: u32) -> u32 {
+    let mut v = v & 0x3ff;
+    v = (v | v << 16) & 0x030000ff;
+    v = (v | v << 8) & 0x0300f00f;
+    v = (v | v << 4) & 0x030c30c3;
+    (v | v << 2) & 0x09249249
 }

@@ -21,6 +21,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod bvh;
 mod error;
 mod field;
 mod normals;

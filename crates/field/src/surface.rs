@@ -3,31 +3,20 @@
 
 use meshmatch_mesh::Surface;
 
+use crate::bvh::{Bvh, MAX_PRIMITIVES};
 use crate::error::check_finite;
 use crate::triangle::{Feature, Triangle};
 use crate::vec3::{add, cross, dot, normalize, scale, sub};
 use crate::{DistanceField, Error, Hit};
 
-/// Most triangles in one leaf of the hierarchy.
-const LEAF_SIZE: usize = 4;
-/// Traversal stack depth; a median-split tree over < 2^32 triangles is at most 32 deep.
-const STACK: usize = 64;
-
-/// One node of the hierarchy: a box, and either triangles `first..first + count` or two children.
-#[derive(Clone, Copy, Debug)]
-struct Node {
-    min: [f64; 3],
-    max: [f64; 3],
-    /// Leaf: first triangle slot. Inner node: index of the second child (the first is `self + 1`).
-    first_or_right: u32,
-    /// Triangles in a leaf, 0 for an inner node.
-    count: u32,
-}
+/// Relative slack on the pruning bound: boxes within it are still searched, so rounding in the box
+/// distance can never hide a triangle that ties or beats the best one.
+const SLACK: f64 = 1.0 + 1e-12;
 
 /// Exact point-to-triangle distance field of a surface, signed when the surface is closed and oriented.
 #[derive(Clone, Debug)]
 pub struct SurfaceField {
-    nodes: Vec<Node>,
+    bvh: Bvh,
     /// Triangles in leaf order.
     tris: Vec<Triangle>,
     /// Original triangle index of each leaf slot.
@@ -53,11 +42,11 @@ impl SurfaceField {
         }
         check_finite("vertex", vertices)?;
         let n_vertices = vertices.len();
-        if surface.triangles.len() > u32::MAX as usize / 2 || n_vertices > u32::MAX as usize {
+        if surface.triangles.len() >= MAX_PRIMITIVES || n_vertices > u32::MAX as usize {
             return Err(Error::TooMany {
                 what: "triangles",
                 count: surface.triangles.len(),
-                limit: u32::MAX as usize / 2,
+                limit: MAX_PRIMITIVES - 1,
             });
         }
         for (triangle, t) in surface.triangles.iter().enumerate() {
@@ -75,10 +64,12 @@ impl SurfaceField {
         let n_degenerate = prepared.iter().filter(|t| t.is_degenerate()).count();
 
         let (face_normals, edge_normals, vertex_normals, signed) = pseudonormals(vertices, &faces, &prepared);
-        let (nodes, order) = build_bvh(vertices, &faces);
+        let boxes: Vec<[[f64; 3]; 2]> =
+            faces.iter().map(|f| crate::vec3::bounds(&f.map(|i| vertices[i as usize]))).collect();
+        let (bvh, order) = Bvh::build(&boxes);
         let tris = order.iter().map(|&i| prepared[i as usize]).collect();
         Ok(SurfaceField {
-            nodes,
+            bvh,
             tris,
             ids: order,
             faces,
@@ -108,7 +99,7 @@ impl SurfaceField {
     /// Bytes held by the field.
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        self.nodes.len() * size_of::<Node>()
+        self.bvh.memory_bytes()
             + self.tris.len() * size_of::<Triangle>()
             + self.ids.len() * 4
             + self.faces.len() * (12 + 24 + 72)
@@ -146,77 +137,35 @@ fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
     dot(d, d)
 }
 
-/// Squared distance from `p` to the box [min, max].
-#[inline(always)]
-fn box_dist2(p: [f64; 3], min: &[f64; 3], max: &[f64; 3]) -> f64 {
-    let mut d2 = 0.0;
-    for k in 0..3 {
-        let d = (min[k] - p[k]).max(p[k] - max[k]).max(0.0);
-        d2 += d * d;
-    }
-    d2
-}
-
 impl DistanceField for SurfaceField {
     #[inline]
     fn query(&self, x: [f64; 3]) -> Hit {
         let mut best_d2 = f64::INFINITY;
-        let mut best_slot = 0usize;
         let mut best_c = [0.0; 3];
         let mut best_f = Feature::Face;
         let mut best_id = u32::MAX;
-        let mut stack = [(0u32, 0.0f64); STACK];
-        let mut top = 0usize;
-        let mut node = 0usize;
-        loop {
-            let n = &self.nodes[node];
-            if n.count > 0 {
-                let first = n.first_or_right as usize;
-                for slot in first..first + n.count as usize {
-                    let (c, f) = self.tris[slot].closest(x);
-                    let d2 = dist2(x, c);
-                    let id = self.ids[slot];
-                    if d2 < best_d2 || (d2 == best_d2 && id < best_id) {
-                        best_d2 = d2;
-                        best_slot = slot;
-                        best_c = c;
-                        best_f = f;
-                        best_id = id;
-                    }
-                }
-            } else {
-                let left = node + 1;
-                let right = n.first_or_right as usize;
-                let dl = box_dist2(x, &self.nodes[left].min, &self.nodes[left].max);
-                let dr = box_dist2(x, &self.nodes[right].min, &self.nodes[right].max);
-                let (near, dn, far, df) =
-                    if dl <= dr { (left, dl, right, dr) } else { (right, dr, left, dl) };
-                if df <= best_d2 {
-                    stack[top] = (far as u32, df);
-                    top += 1;
-                }
-                if dn <= best_d2 {
-                    node = near;
-                    continue;
-                }
+        self.bvh.nearest(x, f64::INFINITY, |slot, bound| {
+            let (c, f) = self.tris[slot].closest(x);
+            let d2 = dist2(x, c);
+            let id = self.ids[slot];
+            if d2 < best_d2 || (d2 == best_d2 && id < best_id) {
+                best_d2 = d2;
+                best_c = c;
+                best_f = f;
+                best_id = id;
+                return d2 * SLACK;
             }
-            // Pop the next box that can still hold a closer (or tying lower-index) triangle.
-            loop {
-                if top == 0 {
-                    return self.finish(x, best_d2, best_c, self.ids[best_slot] as usize, best_f);
-                }
-                top -= 1;
-                let (n, d) = stack[top];
-                if d <= best_d2 {
-                    node = n as usize;
-                    break;
-                }
-            }
-        }
+            bound
+        });
+        self.finish(x, best_d2, best_c, best_id as usize, best_f)
+    }
+
+    fn query_batch(&self, xs: &[[f64; 3]], out: &mut [Hit]) {
+        crate::field::query_batch_sorted(self, xs, out);
     }
 
     fn bounds(&self) -> Option<[[f64; 3]; 2]> {
-        Some([self.nodes[0].min, self.nodes[0].max])
+        Some(self.bvh.bounds())
     }
 }
 
@@ -311,74 +260,4 @@ fn pseudonormals(vertices: &[[f64; 3]], faces: &[[u32; 3]], tris: &[Triangle]) -
     }
     let vertex_normals = vertex_sum.into_iter().map(normalize).collect();
     (face_normals, edge_normals, vertex_normals, closed)
-}
-
-/// Median-split bounding-volume hierarchy; returns the nodes (pre-order) and the triangle order.
-fn build_bvh(vertices: &[[f64; 3]], faces: &[[u32; 3]]) -> (Vec<Node>, Vec<u32>) {
-    let boxes: Vec<([f64; 3], [f64; 3])> = faces
-        .iter()
-        .map(|f| {
-            let mut min = vertices[f[0] as usize];
-            let mut max = min;
-            for &i in &f[1..] {
-                let p = vertices[i as usize];
-                for k in 0..3 {
-                    min[k] = min[k].min(p[k]);
-                    max[k] = max[k].max(p[k]);
-                }
-            }
-            (min, max)
-        })
-        .collect();
-    let centroids: Vec<[f64; 3]> =
-        boxes.iter().map(|(a, b)| [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])]).collect();
-    let mut order: Vec<u32> = (0..faces.len() as u32).collect();
-    let mut nodes = Vec::with_capacity(2 * faces.len() / LEAF_SIZE + 1);
-    build_node(&mut nodes, &mut order, 0, &boxes, &centroids);
-    (nodes, order)
-}
-
-fn build_node(
-    nodes: &mut Vec<Node>,
-    order: &mut [u32],
-    offset: usize,
-    boxes: &[([f64; 3], [f64; 3])],
-    centroids: &[[f64; 3]],
-) {
-    let mut min = [f64::INFINITY; 3];
-    let mut max = [f64::NEG_INFINITY; 3];
-    let mut cmin = [f64::INFINITY; 3];
-    let mut cmax = [f64::NEG_INFINITY; 3];
-    for &t in order.iter() {
-        let (a, b) = boxes[t as usize];
-        let c = centroids[t as usize];
-        for k in 0..3 {
-            min[k] = min[k].min(a[k]);
-            max[k] = max[k].max(b[k]);
-            cmin[k] = cmin[k].min(c[k]);
-            cmax[k] = cmax[k].max(c[k]);
-        }
-    }
-    let me = nodes.len();
-    if order.len() <= LEAF_SIZE {
-        nodes.push(Node { min, max, first_or_right: offset as u32, count: order.len() as u32 });
-        return;
-    }
-    nodes.push(Node { min, max, first_or_right: 0, count: 0 });
-    let ext = [cmax[0] - cmin[0], cmax[1] - cmin[1], cmax[2] - cmin[2]];
-    let axis = if ext[0] >= ext[1] && ext[0] >= ext[2] {
-        0
-    } else if ext[1] >= ext[2] {
-        1
-    } else {
-        2
-    };
-    let mid = order.len() / 2;
-    order.select_nth_unstable_by(mid, |&p, &q| {
-        centroids[p as usize][axis].total_cmp(&centroids[q as usize][axis]).then(p.cmp(&q))
-    });
-    let (left, right) = order.split_at_mut(mid);
-    build_node(nodes, left, offset, boxes, centroids);
-    nodes[me].first_or_right = nodes.len() as u32;
-    build_node(nodes, right, offset + mid, boxes, centroids);
 }

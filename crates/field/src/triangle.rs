@@ -13,17 +13,13 @@ pub(crate) enum Feature {
     Face,
 }
 
-/// A triangle prepared for repeated closest-point queries.
+/// A triangle for repeated closest-point queries: its vertices (edge vectors and their products are
+/// recomputed per query, which is cheaper than loading them).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Triangle {
     a: [f64; 3],
     b: [f64; 3],
     c: [f64; 3],
-    ab: [f64; 3],
-    ac: [f64; 3],
-    ab_ab: f64,
-    ab_ac: f64,
-    ac_ac: f64,
     degenerate: bool,
 }
 
@@ -38,7 +34,7 @@ impl Triangle {
         // sin²(angle) below ~1e-24: Ericson's face-region division would lose all precision.
         // Also true when n2 is NaN, which cannot happen for finite vertices.
         let degenerate = n2.partial_cmp(&(1e-24 * longest * longest)) != Some(std::cmp::Ordering::Greater);
-        Triangle { a, b, c, ab, ac, ab_ab: dot(ab, ab), ab_ac: dot(ab, ac), ac_ac: dot(ac, ac), degenerate }
+        Triangle { a, b, c, degenerate }
     }
 
     /// Whether the triangle has (numerically) no area; its closest point is then found on its edges.
@@ -53,8 +49,9 @@ impl Triangle {
             return self.closest_degenerate(p);
         }
         let a = self.a;
-        let ab = self.ab;
-        let ac = self.ac;
+        let ab = sub(self.b, a);
+        let ac = sub(self.c, a);
+        let (ab_ab, ab_ac, ac_ac) = (dot(ab, ab), dot(ab, ac), dot(ac, ac));
         let ap = sub(p, a);
         let d1 = dot(ab, ap);
         let d2 = dot(ac, ap);
@@ -62,8 +59,8 @@ impl Triangle {
             return (a, Feature::Vertex(0));
         }
         // bp = ap - ab, cp = ap - ac.
-        let d3 = d1 - self.ab_ab;
-        let d4 = d2 - self.ab_ac;
+        let d3 = d1 - ab_ab;
+        let d4 = d2 - ab_ac;
         if d3 >= 0.0 && d4 <= d3 {
             return (self.b, Feature::Vertex(1));
         }
@@ -72,8 +69,8 @@ impl Triangle {
             let v = d1 / (d1 - d3);
             return (axpy(a, v, ab), Feature::Edge(0));
         }
-        let d5 = d1 - self.ab_ac;
-        let d6 = d2 - self.ac_ac;
+        let d5 = d1 - ab_ac;
+        let d6 = d2 - ac_ac;
         if d6 >= 0.0 && d5 <= d6 {
             return (self.c, Feature::Vertex(2));
         }
