@@ -4,11 +4,14 @@
 //! C3D10, C3D15, C3D20 and their R/H/I/M variants), `*NSET`/`*ELSET`
 //! (labels, set names, `GENERATE`), `*SOLID SECTION` (material ids) and
 //! `*INCLUDE`. Every other keyword block, including `*ELEMENT` blocks of
-//! other types, is kept verbatim (`VerbatimBlock { format: "abaqus", .. }`,
-//! `position` 0 before the first modelled block, 1 after) and written back: blocks that
-//! stood before the first modelled block go before the mesh, the rest after
-//! it, in their order. Comment lines (`**`, leading blanks allowed) travel
-//! with the verbatim block they are in or precede.
+//! other types, is kept verbatim with the modelled block it followed as its
+//! anchor (`format` `"abaqus"` before the first modelled block, else
+//! `"abaqus:after node"`, `"abaqus:after element"`, `"abaqus:after nset NAME"`,
+//! `"abaqus:after elset NAME"`, `"abaqus:after section ELSET"`), and written
+//! back right after that block's counterpart in the output, never before a
+//! verbatim block that preceded it. Comment lines (`**`, leading blanks
+//! allowed) travel with the verbatim block they are in, or with the section
+//! they precede; other comments before a modelled block stay at its anchor.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -96,6 +99,19 @@ const TYPE_TAG: &str = "abaqus:element-type";
 const SECTION_TAG: &str = "abaqus:section";
 /// Element sets with this prefix are regenerated from material ids, not kept as sets.
 const GENERATED: &str = "meshmatch_material_";
+/// Verbatim format of text that stood before the first modelled block.
+const START: &str = "abaqus";
+/// Verbatim format prefix of text that followed a modelled block: `abaqus:after nset BASE`.
+const AFTER: &str = "abaqus:after ";
+
+/// The verbatim format for text after `anchor` (None: before the first modelled block).
+fn anchor_format(anchor: Option<&str>) -> String {
+    match anchor {
+        None => START.to_string(),
+        Some(a) => format!("{AFTER}{a}"),
+    }
+}
+
 /// Comment line recording the unit.
 const UNIT_COMMENT: &str = "** meshmatch unit:";
 
@@ -150,7 +166,8 @@ struct Parser {
     sections: Vec<Section>,
     verbatim: Vec<VerbatimBlock>,
     pending: String,
-    modelled: usize,
+    /// The anchor of the last modelled block (`node`, `element`, `nset NAME`, ...); None at the start.
+    anchor: Option<String>,
     state: State,
     unit: Option<Unit>,
     /// Numbers of an element whose data continues on the next line.
@@ -237,7 +254,7 @@ impl Parser {
             sections: Vec::new(),
             verbatim: Vec::new(),
             pending: String::new(),
-            modelled: 0,
+            anchor: None,
             state: State::None,
             unit: None,
             partial: Vec::new(),
@@ -315,9 +332,9 @@ impl Parser {
 
     fn keyword_line(&mut self, raw: &str, loc: Loc, depth: usize) -> Result<(), Error> {
         let (kw, params) = keyword(raw);
-        let modelled = |p: &mut Parser, state: State| {
-            p.pending.clear();
-            p.modelled += 1;
+        let modelled = |p: &mut Parser, state: State, anchor: String| {
+            p.flush_pending();
+            p.anchor = Some(anchor);
             p.state = state;
         };
         match kw.as_str() {
@@ -340,7 +357,7 @@ impl Parser {
                     ));
                 }
                 let nset = param(&params, "NSET").map(|n| Self::set_index(&mut self.nsets, n));
-                modelled(self, State::Node { nset });
+                modelled(self, State::Node { nset }, "node".into());
             }
             "ELEMENT" if param(&params, "INPUT").is_none() => {
                 let ty = param(&params, "TYPE")
@@ -352,7 +369,7 @@ impl Parser {
                         names.push(ty.to_ascii_uppercase());
                     }
                     let elset = param(&params, "ELSET").map(|n| Self::set_index(&mut self.elsets, n));
-                    modelled(self, State::Element { kind, elset });
+                    modelled(self, State::Element { kind, elset }, "element".into());
                 } else if let Some(corners) = surface_corners(&ty) {
                     // Surface elements are data for read_surface and stay verbatim for read_mesh.
                     self.start_verbatim(raw, loc);
@@ -367,12 +384,13 @@ impl Parser {
                     .ok_or_else(|| self.err(loc, format!("*{kw} without {key}=")))?
                     .to_string();
                 let generate = params.iter().any(|(k, _)| k == "GENERATE");
+                let anchor = format!("{} {name}", kw.to_ascii_lowercase());
                 let state = if kw == "NSET" {
                     State::Nset { set: Self::set_index(&mut self.nsets, &name), generate }
                 } else {
                     State::Elset { set: Self::set_index(&mut self.elsets, &name), generate }
                 };
-                modelled(self, state);
+                modelled(self, state, anchor);
             }
             "SOLID SECTION" => {
                 let elset = param(&params, "ELSET")
@@ -380,8 +398,8 @@ impl Parser {
                     .to_string();
                 let mut text = std::mem::take(&mut self.pending);
                 push_line(&mut text, raw);
+                self.anchor = Some(format!("section {elset}"));
                 self.sections.push(Section { elset, text, loc });
-                self.modelled += 1;
                 self.state = State::Section(self.sections.len() - 1);
             }
             _ => self.start_verbatim(raw, loc),
@@ -390,19 +408,28 @@ impl Parser {
     }
 
     /// Starts (or, right after another verbatim block, continues) a verbatim block.
-    /// `position` is 0 before the first modelled block and 1 after it.
     fn start_verbatim(&mut self, raw: &str, _loc: Loc) {
         let mut text = std::mem::take(&mut self.pending);
         push_line(&mut text, raw);
-        let position = self.modelled.min(1);
-        let continues = matches!(self.state, State::Verbatim | State::Surface { .. })
-            && self.verbatim.last().is_some_and(|v| v.position == position);
-        if continues {
-            self.verbatim.last_mut().unwrap().text.push_str(&text);
-        } else {
-            self.verbatim.push(VerbatimBlock { format: "abaqus".into(), position, text });
-        }
+        self.push_verbatim(text, matches!(self.state, State::Verbatim | State::Surface { .. }));
         self.state = State::Verbatim;
+    }
+
+    /// Appends text to the verbatim block at the current anchor (`continues`: to the last one).
+    fn push_verbatim(&mut self, text: String, continues: bool) {
+        let format = anchor_format(self.anchor.as_deref());
+        match self.verbatim.last_mut() {
+            Some(v) if continues && v.format == format => v.text.push_str(&text),
+            _ => self.verbatim.push(VerbatimBlock { format, position: 0, text }),
+        }
+    }
+
+    /// Comment lines that preceded a modelled block stay, as a verbatim block at the anchor before it.
+    fn flush_pending(&mut self) {
+        if !self.pending.is_empty() {
+            let text = std::mem::take(&mut self.pending);
+            self.push_verbatim(text, matches!(self.state, State::Surface { .. }));
+        }
     }
 
     fn data_line(&mut self, raw: &str, t: &str, loc: Loc) -> Result<(), Error> {
@@ -600,10 +627,7 @@ fn parse_deck(path: &Path, text: &str) -> Result<Parser, Error> {
     let mut p = Parser::new();
     p.file(path, text, 0)?;
     p.finish_partial()?;
-    if !p.pending.is_empty() {
-        let text = std::mem::take(&mut p.pending);
-        p.verbatim.push(VerbatimBlock { format: "abaqus".into(), position: p.modelled.min(1), text });
-    }
+    p.flush_pending();
     Ok(p)
 }
 
@@ -794,7 +818,7 @@ pub(crate) fn write(mesh: &Mesh, path: &Path) -> Result<Vec<Warning>, Error> {
     let mut materials: Vec<i32> = mesh.materials.clone();
     materials.sort_unstable();
     materials.dedup();
-    let mut section_text = String::new();
+    let mut sections: Vec<(String, String)> = Vec::new();
     let mut generated_sets: Vec<(String, Vec<usize>)> = Vec::new();
     for &m in materials.iter().filter(|&&m| m != 0) {
         let cells: Vec<usize> = (0..mesh.n_cells()).filter(|&i| mesh.materials[i] == m).collect();
@@ -807,14 +831,14 @@ pub(crate) fn write(mesh: &Mesh, path: &Path) -> Result<Vec<Warning>, Error> {
             );
             let elset = param(&params, "ELSET")?.to_string();
             if elset.starts_with(GENERATED) {
-                generated_sets.push((elset, cells.clone()));
-                return Some(v.text.clone());
+                generated_sets.push((elset.clone(), cells.clone()));
+                return Some((elset, v.text.clone()));
             }
             let set = mesh.element_sets.iter().find(|(k, _)| k.eq_ignore_ascii_case(&elset))?;
-            (*set.1 == cells).then(|| v.text.clone())
+            (*set.1 == cells).then(|| (elset, v.text.clone()))
         });
         match own_ok {
-            Some(text) => section_text.push_str(&text),
+            Some(section) => sections.push(section),
             None => {
                 let set = format!("{GENERATED}{m}");
                 let mat = own
@@ -825,20 +849,61 @@ pub(crate) fn write(mesh: &Mesh, path: &Path) -> Result<Vec<Warning>, Error> {
                 if own.is_none() {
                     warnings.push(Warning::new("abaqus", format!("material id {m}: written as *SOLID SECTION, ELSET={set}, MATERIAL={mat}; the deck has no *MATERIAL definition for it")));
                 }
-                section_text.push_str(&format!("*SOLID SECTION, ELSET={set}, MATERIAL={}\n,\n", name(&mat)));
+                sections.push((
+                    set.clone(),
+                    format!("*SOLID SECTION, ELSET={set}, MATERIAL={}\n,\n", name(&mat)),
+                ));
                 generated_sets.push((set, cells));
             }
         }
     }
+    // Where each verbatim block goes: the slot of the block it followed, in the order written
+    // (start, nodes, elements, each node set, each element set, each section, end), never
+    // before a block that preceded it in the file.
+    let elsets: Vec<(&String, &Vec<usize>)> =
+        mesh.element_sets.iter().chain(generated_sets.iter().map(|(a, b)| (a, b))).collect();
+    let (first_nset, first_elset) = (3, 3 + mesh.node_sets.len());
+    let first_section = first_elset + elsets.len();
+    let end = first_section + sections.len();
+    let nset_names: Vec<&String> = mesh.node_sets.keys().collect();
+    let elset_names: Vec<&String> = elsets.iter().map(|e| e.0).collect();
+    let section_names: Vec<&String> = sections.iter().map(|s| &s.0).collect();
+    // The slot of set `n` in a group starting at `first` and ending before `next` (missing: the last).
+    let in_group = |names: &[&String], n: &str, first: usize, next: usize| {
+        names.iter().position(|k| k.eq_ignore_ascii_case(n)).map_or(next - 1, |i| first + i)
+    };
+    let slot_of = |v: &VerbatimBlock| -> usize {
+        if v.format == START {
+            return if v.position == 0 { 0 } else { end };
+        }
+        let anchor = v.format.strip_prefix(AFTER).unwrap_or("");
+        let (what, n) = anchor.split_once(' ').unwrap_or((anchor, ""));
+        match what {
+            "node" => 1,
+            "element" => 2,
+            "nset" => in_group(&nset_names, n, first_nset, first_elset),
+            "elset" => in_group(&elset_names, n, first_elset, first_section),
+            "section" => in_group(&section_names, n, first_section, end),
+            _ => end,
+        }
+    };
+    let mut slots: Vec<Vec<&VerbatimBlock>> = vec![Vec::new(); end + 1];
+    let mut last = 0;
+    for v in mesh.verbatim.iter().filter(|v| v.format == START || v.format.starts_with(AFTER)) {
+        last = slot_of(v).max(last);
+        slots[last].push(v);
+    }
     write_atomic(path, |w| {
-        let before: Vec<&VerbatimBlock> =
-            mesh.verbatim.iter().filter(|v| v.format == "abaqus" && v.position == 0).collect();
-        if before.is_empty() {
+        let emit = |w: &mut dyn Write, slot: usize| -> std::io::Result<()> {
+            for v in &slots[slot] {
+                w.write_all(v.text.as_bytes())?;
+            }
+            Ok(())
+        };
+        if slots[0].is_empty() {
             writeln!(w, "*HEADING\nmeshmatch mesh: {} nodes, {} elements", mesh.n_points(), mesh.n_cells())?;
         }
-        for v in &before {
-            w.write_all(v.text.as_bytes())?;
-        }
+        emit(w, 0)?;
         if let Some(u) = mesh.unit {
             writeln!(w, "{UNIT_COMMENT} {}", u.symbol())?;
         }
@@ -846,6 +911,7 @@ pub(crate) fn write(mesh: &Mesh, path: &Path) -> Result<Vec<Warning>, Error> {
         for (l, p) in node_labels.iter().zip(&mesh.points) {
             writeln!(w, "{l}, {:?}, {:?}, {:?}", p[0], p[1], p[2])?;
         }
+        emit(w, 1)?;
         let mut i = 0;
         while i < mesh.n_cells() {
             let kind = mesh.cell_types[i];
@@ -870,18 +936,22 @@ pub(crate) fn write(mesh: &Mesh, path: &Path) -> Result<Vec<Warning>, Error> {
                 i += 1;
             }
         }
-        for (n, set) in &mesh.node_sets {
+        emit(w, 2)?;
+        for (k, (n, set)) in mesh.node_sets.iter().enumerate() {
             writeln!(w, "*NSET, NSET={}", name(n))?;
             write_labels(w, set.iter().map(|&i| node_labels[i]))?;
+            emit(w, first_nset + k)?;
         }
-        for (n, set) in mesh.element_sets.iter().chain(generated_sets.iter().map(|(a, b)| (a, b))) {
+        for (k, (n, set)) in elsets.iter().enumerate() {
             writeln!(w, "*ELSET, ELSET={}", name(n))?;
             write_labels(w, set.iter().map(|&i| elem_labels[i]))?;
+            emit(w, first_elset + k)?;
         }
-        w.write_all(section_text.as_bytes())?;
-        for v in mesh.verbatim.iter().filter(|v| v.format == "abaqus" && v.position > 0) {
-            w.write_all(v.text.as_bytes())?;
+        for (k, (_, text)) in sections.iter().enumerate() {
+            w.write_all(text.as_bytes())?;
+            emit(w, first_section + k)?;
         }
+        emit(w, end)?;
         Ok(())
     })?;
     Ok(warnings)

@@ -73,8 +73,14 @@ fn deck_reads_modelled_keywords() {
     assert_eq!(mesh.node_sets["ALLN"], (0..11).collect::<Vec<_>>());
     assert_eq!(mesh.element_sets["EVERYTHING"], vec![0, 1]);
     assert_eq!(mesh.materials, vec![1, 2]);
-    let texts: Vec<&str> =
-        mesh.verbatim.iter().filter(|v| v.format == "abaqus").map(|v| v.text.as_str()).collect();
+    let texts: Vec<&str> = mesh
+        .verbatim
+        .iter()
+        .filter(|v| v.format == "abaqus" || v.format.starts_with("abaqus:after "))
+        .map(|v| v.text.as_str())
+        .collect();
+    // Comments before modelled blocks are kept too, anchored after the block before them.
+    assert!(texts.contains(&"** included\n") && texts.contains(&"** the roof wedge above\n"), "{texts:?}");
     assert!(
         texts[0].starts_with("*HEADING\n a test deck\n** a comment\n  ** a comment with leading blanks\n"),
         "{texts:?}"
@@ -139,4 +145,95 @@ fn hex20_data_lines_continue() {
 fn femur_surface_inp_reads() {
     let s = meshmatch_io::read_surface(&common::shared_data().join("femur-atlas/prox_femur.inp")).unwrap();
     assert_eq!((s.vertices.len(), s.triangles.len()), (4642, 9212));
+}
+
+/// Unmodelled blocks between modelled ones, and one (`*STEP`) after a set written earlier
+/// than the section before it.
+const IN_PLACE: &str = "\
+*HEADING
+in place
+*NODE
+1, 0.0, 0.0, 0.0
+2, 1.0, 0.0, 0.0
+3, 0.0, 1.0, 0.0
+4, 0.0, 0.0, 1.0
+** nodes done
+*MATERIAL, NAME=BONE
+*ELASTIC
+17000.0, 0.3
+*ELEMENT, TYPE=C3D4, ELSET=A
+1, 1, 2, 3, 4
+*ORIENTATION, NAME=ORI
+0., 0., 1., 0., 1., 0.
+** the fixed nodes
+*NSET, NSET=FIXED
+1, 2
+*BOUNDARY
+FIXED, 1, 3
+*NSET, NSET=LOAD
+4
+*SOLID SECTION, ELSET=A, MATERIAL=BONE, ORIENTATION=ORI
+,
+*MATERIAL, NAME=OTHER
+*NSET, NSET=LATE
+3
+** history
+*STEP
+*STATIC
+*CLOAD
+LOAD, 3, -10.0
+*END STEP
+";
+
+#[test]
+fn unmodelled_blocks_are_written_back_in_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let deck = dir.path().join("in.inp");
+    std::fs::write(&deck, IN_PLACE).unwrap();
+    let mesh = meshmatch_io::read_mesh(&deck).unwrap();
+    let anchors: Vec<(&str, &str)> = mesh
+        .verbatim
+        .iter()
+        .filter(|v| v.format == "abaqus" || v.format.starts_with("abaqus:after"))
+        .map(|v| (v.format.as_str(), v.text.lines().next().unwrap()))
+        .collect();
+    assert_eq!(
+        anchors,
+        [
+            ("abaqus", "*HEADING"),
+            ("abaqus:after node", "** nodes done"),
+            ("abaqus:after element", "*ORIENTATION, NAME=ORI"),
+            ("abaqus:after nset FIXED", "*BOUNDARY"),
+            ("abaqus:after section A", "*MATERIAL, NAME=OTHER"),
+            ("abaqus:after nset LATE", "** history"),
+        ]
+    );
+    let out = dir.path().join("out.inp");
+    assert!(meshmatch_io::write_mesh(&mesh, &out).unwrap().is_empty());
+    let text = std::fs::read_to_string(&out).unwrap();
+    let pos = |s: &str| text.find(s).unwrap_or_else(|| panic!("'{s}' missing from\n{text}"));
+    let order = [
+        "*HEADING\nin place\n",
+        "*NODE\n",
+        "** nodes done\n*MATERIAL, NAME=BONE\n*ELASTIC\n17000.0, 0.3\n*ELEMENT, TYPE=C3D4\n",
+        "*ORIENTATION, NAME=ORI\n0., 0., 1., 0., 1., 0.\n** the fixed nodes\n",
+        "*NSET, NSET=FIXED\n1, 2\n*BOUNDARY\nFIXED, 1, 3\n*NSET, NSET=LATE\n",
+        "*NSET, NSET=LOAD\n",
+        "*ELSET, ELSET=A\n",
+        "*SOLID SECTION, ELSET=A, MATERIAL=BONE, ORIENTATION=ORI\n,\n*MATERIAL, NAME=OTHER\n** history\n*STEP\n",
+        "*END STEP\n",
+    ];
+    for w in order.windows(2) {
+        assert!(pos(w[0]) < pos(w[1]), "'{}' before '{}' in\n{text}", w[0], w[1]);
+    }
+    let back = meshmatch_io::read_mesh(&out).unwrap();
+    assert_eq!(
+        (&back.points, &back.connectivity, &back.node_sets),
+        (&mesh.points, &mesh.connectivity, &mesh.node_sets)
+    );
+    assert_eq!((&back.element_sets, &back.materials), (&mesh.element_sets, &mesh.materials));
+    // What we write reads back to the same anchors, so a second pass writes the same text.
+    let again = dir.path().join("again.inp");
+    meshmatch_io::write_mesh(&back, &again).unwrap();
+    assert_eq!(std::fs::read_to_string(&again).unwrap(), text);
 }
