@@ -11,7 +11,7 @@ const LEAF: u32 = 1 << 31;
 /// Levels flattened into the uniform top grid (2^TOP_LEVELS cells per axis at most).
 const TOP_LEVELS: u32 = 4;
 /// Cells are split when the sampled error exceeds this fraction of the tolerance (samples miss peaks).
-const SAFETY: f64 = 0.5;
+const SAFETY: f64 = 0.6;
 
 /// Parameters of [`OctreeMap::build`]; lengths in mm.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -148,39 +148,58 @@ struct Builder<'a> {
     params: OctreeParams,
 }
 
-/// A cell's 3×3×3 lattice: distances and target indices, index i + 3j + 9k.
-#[derive(Clone, Copy)]
-struct Lattice {
-    d: [f64; 27],
-    index: [u32; 27],
+/// One exact sample: distance, gradient and target index.
+#[derive(Clone, Copy, Debug)]
+struct Sample {
+    d: f64,
+    g: [f64; 3],
+    index: u32,
+}
+
+impl From<Hit> for Sample {
+    fn from(h: Hit) -> Sample {
+        Sample { d: h.distance, g: h.gradient, index: h.index as u32 }
+    }
+}
+
+/// A cell's exact samples: its 8 corners (index x + 2y + 4z) and its centre.
+#[derive(Clone, Copy, Debug)]
+struct Cell {
+    corners: [Sample; 8],
+    centre: Sample,
+}
+
+/// Estimated largest error of the trilinear interpolation of a cell's corner values.
+///
+/// The larger of two estimates: the error at the centre (sampled), and the Hermite estimate from
+/// the corner gradients: along an edge of length h in direction k, linear interpolation misses
+/// h (∂ₖd(b) − ∂ₖd(a)) / 8 at the midpoint, and the trilinear error at the centre of a quadratic is
+/// the sum over the axes of these edge errors (the largest of the 4 parallel edges is taken).
+fn error_estimate(cell: &Cell, h: f64) -> f64 {
+    let c = &cell.corners;
+    let values = c.map(|s| s.d);
+    let centre = (trilinear(&values, [0.5; 3]) - cell.centre.d).abs();
+    let mut edges = 0.0;
+    for k in 0..3 {
+        let bit = 1 << k;
+        let mut worst = 0.0f64;
+        for a in (0..8).filter(|a| a & bit == 0) {
+            worst = worst.max((c[a | bit].g[k] - c[a].g[k]).abs());
+        }
+        edges += worst;
+    }
+    centre.max(0.125 * h * edges)
 }
 
 impl Builder<'_> {
-    /// Builds the subtree of a cell from its lattice; returns its entry (local indices).
-    fn build(&self, origin: [f64; 3], h: f64, depth: u32, lattice: &Lattice, out: &mut Local) -> u32 {
-        let v = &lattice.d;
-        let mut corners = [0.0; 8];
-        for (m, c) in corners.iter_mut().enumerate() {
-            *c = v[2 * (m & 1) + 6 * ((m >> 1) & 1) + 18 * ((m >> 2) & 1)];
-        }
-        let mut err = 0.0f64;
-        let mut dmin = f64::INFINITY;
-        for k in 0..3 {
-            for j in 0..3 {
-                for i in 0..3 {
-                    let l = i + 3 * j + 9 * k;
-                    dmin = dmin.min(v[l].abs());
-                    if i == 1 || j == 1 || k == 1 {
-                        let f = [0.5 * i as f64, 0.5 * j as f64, 0.5 * k as f64];
-                        err = err.max((trilinear(&corners, f) - v[l]).abs());
-                    }
-                }
-            }
-        }
+    /// Builds the subtree of a cell from its samples; returns its entry (local indices).
+    fn build(&self, origin: [f64; 3], h: f64, depth: u32, cell: &Cell, out: &mut Local) -> u32 {
+        let err = error_estimate(cell, h);
+        let dmin = cell.corners.iter().map(|s| s.d.abs()).fold(cell.centre.d.abs(), f64::min);
         let half_diagonal = 0.5 * 3f64.sqrt() * h;
         // The distance is 1-Lipschitz: no point of the cell is closer to the surface than this.
         let tol = SAFETY * self.params.tolerance((dmin - half_diagonal).max(0.0));
-        let may_hold_surface = v[13].abs() <= half_diagonal;
+        let may_hold_surface = cell.centre.d.abs() <= half_diagonal;
         let wants_split = err > tol || (may_hold_surface && h > self.params.max_cell_near_surface);
         let can_split = depth < self.params.max_depth && 0.5 * h >= self.params.min_cell;
         if !(wants_split && can_split) {
@@ -188,29 +207,26 @@ impl Builder<'_> {
                 out.unresolved += 1;
             }
             out.depth = out.depth.max(depth);
-            out.leaves.push(Leaf { values: corners.map(|c| c as f32), index: lattice.index[13] });
+            let values = cell.corners.map(|s| s.d as f32);
+            out.leaves.push(Leaf { values, index: cell.centre.index });
             return LEAF | (out.leaves.len() - 1) as u32;
         }
-        // The children's lattices together form a 5×5×5 lattice; 27 of its points are known.
-        let mut fine_d = [0.0f64; 125];
-        let mut fine_i = [0u32; 125];
-        for k in 0..5 {
-            for j in 0..5 {
-                for i in 0..5 {
-                    let l = i + 5 * j + 25 * k;
+        // The children's corners form a 3×3×3 lattice (index i + 3j + 9k): the cell's corners and
+        // centre are known, the 12 edge midpoints and 6 face centres are new.
+        let mut lattice = [cell.centre; 27];
+        for k in 0..3 {
+            for j in 0..3 {
+                for i in 0..3 {
+                    let l = i + 3 * j + 9 * k;
                     if i % 2 == 0 && j % 2 == 0 && k % 2 == 0 {
-                        let p = i / 2 + 3 * (j / 2) + 9 * (k / 2);
-                        fine_d[l] = v[p];
-                        fine_i[l] = lattice.index[p];
-                    } else {
+                        lattice[l] = cell.corners[i / 2 + j + 2 * k];
+                    } else if l != 13 {
                         let x = [
-                            origin[0] + 0.25 * h * i as f64,
-                            origin[1] + 0.25 * h * j as f64,
-                            origin[2] + 0.25 * h * k as f64,
+                            origin[0] + 0.5 * h * i as f64,
+                            origin[1] + 0.5 * h * j as f64,
+                            origin[2] + 0.5 * h * k as f64,
                         ];
-                        let hit = self.field.query(x);
-                        fine_d[l] = hit.distance;
-                        fine_i[l] = hit.index as u32;
+                        lattice[l] = self.field.query(x).into();
                         out.queries += 1;
                     }
                 }
@@ -219,23 +235,18 @@ impl Builder<'_> {
         let first = out.children.len();
         out.children.extend_from_slice(&[0; 8]);
         for oct in 0..8 {
-            let (ox, oy, oz) = (2 * (oct & 1), 2 * ((oct >> 1) & 1), 2 * ((oct >> 2) & 1));
-            let mut child = Lattice { d: [0.0; 27], index: [0; 27] };
-            for k in 0..3 {
-                for j in 0..3 {
-                    for i in 0..3 {
-                        let l = (ox + i) + 5 * (oy + j) + 25 * (oz + k);
-                        child.d[i + 3 * j + 9 * k] = fine_d[l];
-                        child.index[i + 3 * j + 9 * k] = fine_i[l];
-                    }
-                }
-            }
+            let (ox, oy, oz) = (oct & 1, (oct >> 1) & 1, (oct >> 2) & 1);
+            let corners: [Sample; 8] = std::array::from_fn(|m| {
+                lattice[(ox + (m & 1)) + 3 * (oy + ((m >> 1) & 1)) + 9 * (oz + ((m >> 2) & 1))]
+            });
             let o = [
-                origin[0] + 0.25 * h * ox as f64,
-                origin[1] + 0.25 * h * oy as f64,
-                origin[2] + 0.25 * h * oz as f64,
+                origin[0] + 0.5 * h * ox as f64,
+                origin[1] + 0.5 * h * oy as f64,
+                origin[2] + 0.5 * h * oz as f64,
             ];
-            let entry = self.build(o, 0.5 * h, depth + 1, &child, out);
+            let centre = self.field.query(o.map(|c| c + 0.25 * h)).into();
+            out.queries += 1;
+            let entry = self.build(o, 0.5 * h, depth + 1, &Cell { corners, centre }, out);
             out.children[first + oct] = entry;
         }
         first as u32
@@ -267,15 +278,22 @@ impl OctreeMap {
         let n = 1usize << levels;
         let top_h = side / n as f64;
 
-        // Distance on the top cells' lattices (half the top spacing), in parallel.
-        let m = 2 * n + 1;
-        let half = 0.5 * top_h;
-        let points: Vec<[f64; 3]> = (0..m * m * m)
+        // Exact samples at the top cells' corners and centres, in parallel.
+        let m = n + 1;
+        let mut points: Vec<[f64; 3]> = (0..m * m * m)
             .map(|l| {
                 let (i, j, k) = (l % m, (l / m) % m, l / (m * m));
-                [origin[0] + half * i as f64, origin[1] + half * j as f64, origin[2] + half * k as f64]
+                [origin[0] + top_h * i as f64, origin[1] + top_h * j as f64, origin[2] + top_h * k as f64]
             })
             .collect();
+        points.extend((0..n * n * n).map(|l| {
+            let (i, j, k) = (l % n, (l / n) % n, l / (n * n));
+            [
+                origin[0] + top_h * (i as f64 + 0.5),
+                origin[1] + top_h * (j as f64 + 0.5),
+                origin[2] + top_h * (k as f64 + 0.5),
+            ]
+        }));
         let hits = field.query_vec(&points);
 
         let builder = Builder { field, params: *params };
@@ -284,13 +302,11 @@ impl OctreeMap {
             .with_max_len(1)
             .map(|cell| {
                 let (i, j, k) = (cell % n, (cell / n) % n, cell / (n * n));
-                let mut lattice = Lattice { d: [0.0; 27], index: [0; 27] };
-                for c in 0..27 {
-                    let (a, b, e) = (c % 3, (c / 3) % 3, c / 9);
-                    let hit = &hits[(2 * i + a) + m * ((2 * j + b) + m * (2 * k + e))];
-                    lattice.d[c] = hit.distance;
-                    lattice.index[c] = hit.index as u32;
-                }
+                let corners: [Sample; 8] = std::array::from_fn(|c| {
+                    let (a, b, e) = (c & 1, (c >> 1) & 1, (c >> 2) & 1);
+                    hits[(i + a) + m * ((j + b) + m * (k + e))].into()
+                });
+                let cell_samples = Cell { corners, centre: hits[m * m * m + cell].into() };
                 let o = [
                     origin[0] + top_h * i as f64,
                     origin[1] + top_h * j as f64,
@@ -304,7 +320,7 @@ impl OctreeMap {
                     queries: 0,
                     depth: levels,
                 };
-                local.entry = builder.build(o, top_h, levels, &lattice, &mut local);
+                local.entry = builder.build(o, top_h, levels, &cell_samples, &mut local);
                 local
             })
             .collect();
