@@ -19,8 +19,6 @@ pub struct SurfaceField {
     bvh: Bvh,
     /// Triangles in leaf order.
     tris: Vec<Triangle>,
-    /// Original triangle index of each leaf slot.
-    ids: Vec<u32>,
     /// Per original triangle: vertex indices.
     faces: Vec<[u32; 3]>,
     /// Per original triangle: unit face normal (zero when degenerate).
@@ -59,7 +57,8 @@ impl SurfaceField {
         let prepared: Vec<Triangle> = surface
             .triangles
             .iter()
-            .map(|t| Triangle::new(vertices[t[0]], vertices[t[1]], vertices[t[2]]))
+            .enumerate()
+            .map(|(i, t)| Triangle::new(vertices[t[0]], vertices[t[1]], vertices[t[2]], i as u32))
             .collect();
         let n_degenerate = prepared.iter().filter(|t| t.is_degenerate()).count();
 
@@ -71,7 +70,6 @@ impl SurfaceField {
         Ok(SurfaceField {
             bvh,
             tris,
-            ids: order,
             faces,
             face_normals,
             edge_normals,
@@ -101,7 +99,6 @@ impl SurfaceField {
         use std::mem::size_of;
         self.bvh.memory_bytes()
             + self.tris.len() * size_of::<Triangle>()
-            + self.ids.len() * 4
             + self.faces.len() * (12 + 24 + 72)
             + self.vertex_normals.len() * 24
     }
@@ -110,10 +107,10 @@ impl SurfaceField {
     #[doc(hidden)]
     pub fn brute_force(&self, x: [f64; 3]) -> (f64, [f64; 3], usize) {
         let mut best = (f64::INFINITY, [0.0; 3], usize::MAX);
-        for (slot, t) in self.tris.iter().enumerate() {
+        for t in &self.tris {
             let (c, _) = t.closest(x);
             let d2 = dist2(x, c);
-            let id = self.ids[slot] as usize;
+            let id = t.id as usize;
             if d2 < best.0 || (d2 == best.0 && id < best.2) {
                 best = (d2, c, id);
             }
@@ -145,9 +142,10 @@ impl DistanceField for SurfaceField {
         let mut best_f = Feature::Face;
         let mut best_id = u32::MAX;
         self.bvh.nearest(x, f64::INFINITY, |slot, bound| {
-            let (c, f) = self.tris[slot].closest(x);
+            let t = &self.tris[slot];
+            let (c, f) = t.closest(x);
             let d2 = dist2(x, c);
-            let id = self.ids[slot];
+            let id = t.id;
             if d2 < best_d2 || (d2 == best_d2 && id < best_id) {
                 best_d2 = d2;
                 best_c = c;

@@ -21,11 +21,13 @@ pub(crate) struct Triangle {
     b: [f64; 3],
     c: [f64; 3],
     degenerate: bool,
+    /// Index of the triangle in its surface.
+    pub(crate) id: u32,
 }
 
 impl Triangle {
     /// Prepares the triangle (a, b, c); flags it degenerate when its area vanishes against its edges.
-    pub(crate) fn new(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> Triangle {
+    pub(crate) fn new(a: [f64; 3], b: [f64; 3], c: [f64; 3], id: u32) -> Triangle {
         let ab = sub(b, a);
         let ac = sub(c, a);
         let bc = sub(c, b);
@@ -34,7 +36,7 @@ impl Triangle {
         // sin²(angle) below ~1e-24: Ericson's face-region division would lose all precision.
         // Also true when n2 is NaN, which cannot happen for finite vertices.
         let degenerate = n2.partial_cmp(&(1e-24 * longest * longest)) != Some(std::cmp::Ordering::Greater);
-        Triangle { a, b, c, degenerate }
+        Triangle { a, b, c, degenerate, id }
     }
 
     /// Whether the triangle has (numerically) no area; its closest point is then found on its edges.
