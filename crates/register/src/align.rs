@@ -24,12 +24,57 @@ pub(crate) fn moments(points: &[[f64; 3]]) -> ([f64; 3], M3) {
     (c, cov)
 }
 
+/// Weighted centroid and covariance.
+fn weighted_moments(points: &[[f64; 3]], w: &[f64]) -> ([f64; 3], M3) {
+    let total: f64 = w.iter().sum::<f64>().max(1e-300);
+    let mut c = [0.0; 3];
+    for (p, &wi) in points.iter().zip(w) {
+        c = add(c, scale(*p, wi / total));
+    }
+    let mut cov = [[0.0; 3]; 3];
+    for (p, &wi) in points.iter().zip(w) {
+        let d = sub(*p, c);
+        for i in 0..3 {
+            for j in 0..3 {
+                cov[i][j] += wi * d[i] * d[j] / total;
+            }
+        }
+    }
+    (c, cov)
+}
+
+/// Weights that undo the sampling density: the points are binned in a grid of cells 1/32 of their
+/// bounding-box diagonal, and each occupied cell shares a weight of 1 among its points. A surface
+/// sampled densely in one place and sparsely in another then has moments close to its area's.
+pub(crate) fn density_weights(points: &[[f64; 3]]) -> Vec<f64> {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let h = norm(sub(hi, lo)) / 32.0;
+    if !(h > 0.0 && h.is_finite()) {
+        return vec![1.0; points.len()];
+    }
+    let key = |p: &[f64; 3]| [0, 1, 2].map(|a| ((p[a] - lo[a]) / h).floor() as i64);
+    let mut count: std::collections::HashMap<[i64; 3], usize> = std::collections::HashMap::new();
+    for p in points {
+        *count.entry(key(p)).or_insert(0) += 1;
+    }
+    points.iter().map(|p| 1.0 / count[&key(p)] as f64).collect()
+}
+
 /// The candidate similarities of the principal-axes alignment mapping `atlas` onto `patient`,
 /// all about the atlas centroid: the 4 proper sign choices of the axes, and when two principal
 /// variances are within 20% of each other (axes ill-defined), every proper axis permutation too.
+/// Moments are density-weighted ([`density_weights`]), so the scale (ratio of RMS radii) does not
+/// depend on how unevenly the atlas nodes or the patient points sample the surface.
 pub(crate) fn principal_axes_candidates(atlas: &[[f64; 3]], patient: &[[f64; 3]]) -> Vec<Similarity> {
-    let (ca, cov_a) = moments(atlas);
-    let (cp, cov_p) = moments(patient);
+    let (ca, cov_a) = weighted_moments(atlas, &density_weights(atlas));
+    let (cp, cov_p) = weighted_moments(patient, &density_weights(patient));
     let (la, va) = sym_eigen(&cov_a);
     let (lp, vp) = sym_eigen(&cov_p);
     let ra = (la[0] + la[1] + la[2]).max(1e-300).sqrt();

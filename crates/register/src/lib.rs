@@ -6,10 +6,13 @@
 mod align;
 mod error;
 mod global;
+mod global_fit;
 pub mod levenberg_marquardt;
 mod octree;
 mod register;
 mod spline;
+mod spline_fit;
+mod terms;
 mod transform;
 mod vec3;
 

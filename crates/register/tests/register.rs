@@ -210,8 +210,7 @@ fn true_surface(atlas: &meshmatch_mesh::Mesh, truth: &meshmatch_synth::Deformati
 }
 
 #[test]
-#[ignore = "known failing (issue 5): surface RMS 2.10 mm passes, node-wise RMS 43.8 mm > 4.9 mm"]
-fn known_failing_bend_and_bulge_of_a_femur_are_recovered() {
+fn bend_and_bulge_of_a_femur_are_recovered() {
     let atlas = meshmatch_synth::femur(&meshmatch_synth::FemurParams::default());
     let truth = femur_truth(&atlas);
     let diag = bbox_diagonal(&atlas.points);

@@ -1,0 +1,126 @@
+//! The global stages (rigid, similarity, affine, quadratic) as a dense least-squares problem.
+
+use rayon::prelude::*;
+
+use crate::Error;
+use crate::levenberg_marquardt::{Jacobian, LmOptions, LmReport, Problem, solve};
+use crate::register::Stage;
+use crate::terms::{Context, Masks, robust_residual};
+use crate::transform::Composite;
+use crate::vec3::*;
+
+/// Data rows n·∂T/∂θ per kept pair, then three rows ∂T/∂θ per symmetric match.
+struct GlobalProblem<'c, 'a> {
+    ctx: &'c Context<'a>,
+    base: Composite,
+    stage: Stage,
+    masks: &'c Masks,
+    /// S(M) of each pair (fixed during global stages).
+    s_of: Vec<[f64; 3]>,
+}
+
+/// The slice of [`Composite::params`] a global stage fits.
+fn range(stage: Stage) -> (usize, usize) {
+    match stage {
+        Stage::Rigid => (0, 6),
+        Stage::Similarity => (0, 7),
+        Stage::Affine => (7, 19),
+        Stage::Quadratic => (7, 37),
+        Stage::Spline { .. } => (0, 0),
+    }
+}
+
+impl GlobalProblem<'_, '_> {
+    fn composite_at(&self, x: &[f64]) -> Composite {
+        let (a, b) = range(self.stage);
+        let mut c = self.base.clone();
+        let mut p = c.params();
+        p[a..b].copy_from_slice(x);
+        c.set_params(&p);
+        c
+    }
+
+    fn derivs(&self, c: &Composite, s: [f64; 3]) -> Vec<[f64; 3]> {
+        let (a, b) = range(self.stage);
+        match self.stage {
+            Stage::Rigid | Stage::Similarity => {
+                let mut d = c.rigid.param_derivatives(c.warp.apply(s));
+                d.truncate(b);
+                d
+            }
+            _ => {
+                let m = c.rigid.matrix();
+                let mut d: Vec<[f64; 3]> =
+                    c.warp.param_derivatives(s).into_iter().map(|v| mat_vec(&m, v)).collect();
+                d.truncate(b - a);
+                d
+            }
+        }
+    }
+}
+
+impl Problem for GlobalProblem<'_, '_> {
+    fn n_params(&self) -> usize {
+        let (a, b) = range(self.stage);
+        b - a
+    }
+
+    fn evaluate(&self, x: &[f64], jac: &mut Jacobian) -> Result<Vec<f64>, Error> {
+        jac.clear();
+        let c = self.composite_at(x);
+        let moved: Vec<[f64; 3]> = self.s_of.par_iter().map(|&s| c.rigid.apply(c.warp.apply(s))).collect();
+        let hits = self.ctx.query(&moved);
+        let robust = self.ctx.opts.robust;
+        let rows: Vec<(f64, Vec<f64>)> = (0..hits.len())
+            .into_par_iter()
+            .map(|i| {
+                if !self.masks.data[i] || !hits[i].distance.is_finite() {
+                    return (0.0, Vec::new());
+                }
+                let coef = self.ctx.pairs[i].coef;
+                let (r, dr) = robust_residual(coef * hits[i].distance, robust);
+                let g = hits[i].gradient;
+                let row = self.derivs(&c, self.s_of[i]).iter().map(|d| coef * dr * dot(g, *d)).collect();
+                (r, row)
+            })
+            .collect();
+        let mut res = Vec::with_capacity(rows.len());
+        for (r, row) in rows {
+            res.push(r);
+            jac.push_row(row.into_iter().enumerate().map(|(k, v)| (k as u32, v)), None);
+        }
+        if self.ctx.has_sym() {
+            let matches = self.ctx.sym_matches(&moved, self.masks)?;
+            let rows: Vec<Vec<f64>> = matches
+                .par_iter()
+                .map(|m| self.derivs(&c, self.s_of[m.pair]).iter().map(|d| dot(m.direction, *d)).collect())
+                .collect();
+            for (m, row) in matches.iter().zip(rows) {
+                res.push(m.residual);
+                jac.push_row(row.into_iter().enumerate().map(|(k, v)| (k as u32, v)), None);
+            }
+        }
+        Ok(res)
+    }
+}
+
+/// Fits the parameters of a global `stage` of `c` in place.
+pub(crate) fn fit_global(
+    ctx: &Context<'_>,
+    c: &mut Composite,
+    stage: Stage,
+    masks: &Masks,
+    lm: &LmOptions,
+) -> Result<LmReport, Error> {
+    let s_of: Vec<[f64; 3]> = ctx
+        .pairs
+        .par_iter()
+        .map(|p| c.spline.as_ref().map_or(ctx.atlas[p.node], |s| s.apply(ctx.atlas[p.node])))
+        .collect();
+    let prob = GlobalProblem { ctx, base: c.clone(), stage, masks, s_of };
+    let (a, b) = range(stage);
+    let mut x = c.params()[a..b].to_vec();
+    let rep = solve(&prob, &mut x, lm)?;
+    *c = prob.composite_at(&x);
+    Ok(rep)
+}

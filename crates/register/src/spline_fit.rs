@@ -1,0 +1,330 @@
+//! One spline level as a sparse least-squares problem: data and symmetric rows, the fold penalty,
+//! and the constant prior R(S) (membrane and bending energy).
+
+use std::collections::BTreeMap;
+
+use rayon::prelude::*;
+
+use crate::Error;
+use crate::levenberg_marquardt::{Jacobian, LmOptions, LmReport, Problem, Structure, solve};
+use crate::octree::Octree;
+use crate::spline::OctreeSpline;
+use crate::terms::{Context, Masks, robust_residual};
+use crate::transform::Composite;
+use crate::vec3::*;
+
+/// Sorted (dof, weight, ∇weight) lists of the octree at one point.
+type Weights = Vec<(u32, f64, [f64; 3])>;
+
+/// Per spline level: weights of every pair and sample, the sparsity structure and the prior.
+pub(crate) struct SplineSetup {
+    pair_w: Vec<Weights>,
+    /// Fold sample points' weights.
+    samples: Vec<Weights>,
+    structure: Structure,
+    prior: Vec<(u32, u32, f64)>,
+    fold_coef: f64,
+}
+
+impl SplineSetup {
+    pub fn new(ctx: &Context<'_>, c: &Composite) -> SplineSetup {
+        let s = c.spline.as_ref().expect("spline stage has a spline");
+        let tree = &s.octree;
+        let weights_at = |p: [f64; 3]| {
+            let mut w = Vec::new();
+            tree.weights(p, &mut w);
+            w
+        };
+        let pair_w: Vec<Weights> = ctx.pairs.par_iter().map(|p| weights_at(ctx.atlas[p.node])).collect();
+        let mut samples = Vec::new();
+        if ctx.opts.fold_bound > 0.0 {
+            let mut pts: Vec<[f64; 3]> = ctx.atlas.to_vec();
+            pts.extend((0..tree.n_leaves()).map(|l| tree.leaf_cell(l).0));
+            samples = pts.par_iter().map(|&p| weights_at(p)).collect();
+        }
+        let n_w: f64 = ctx.pairs.iter().map(|p| ctx.terms[p.term].weight).sum();
+        let mut prior_map: BTreeMap<(u32, u32), f64> = BTreeMap::new();
+        let mut cliques: Vec<Vec<u32>> = Vec::with_capacity(tree.n_leaves());
+        for l in 0..tree.n_leaves() {
+            let mut dofs: Vec<u32> = tree.leaf_corner_dofs(l).iter().map(|e| e.1).collect();
+            dofs.sort_unstable();
+            dofs.dedup();
+            cliques.push(dofs);
+        }
+        membrane(tree, ctx.opts.smoothness * n_w / tree.size().powi(3), &mut prior_map);
+        if ctx.opts.bending > 0.0 {
+            let pairs = face_neighbours(tree);
+            bending(tree, &pairs, ctx.opts.bending * n_w / tree.size(), &mut prior_map, &mut cliques);
+        }
+        let mut prior = Vec::with_capacity(3 * prior_map.len());
+        for ((da, db), v) in prior_map {
+            if v != 0.0 {
+                for a in 0..3 {
+                    prior.push((3 * da + a, 3 * db + a, v));
+                }
+            }
+        }
+        let cliques: Vec<Vec<u32>> = cliques
+            .iter()
+            .map(|d| d.iter().flat_map(|&d| (0..3).map(move |a| 3 * d + a)).collect())
+            .collect();
+        let expand =
+            |w: &Weights| -> Vec<u32> { w.iter().flat_map(|e| (0..3).map(move |a| 3 * e.0 + a)).collect() };
+        let mut templates: Vec<Vec<u32>> = pair_w.iter().map(expand).collect();
+        templates.extend(samples.iter().map(expand));
+        let structure = Structure::from_cliques(3 * tree.n_dofs(), &cliques, templates);
+        let fold_coef = if samples.is_empty() {
+            0.0
+        } else {
+            (ctx.opts.fold_weight * n_w / samples.len() as f64).sqrt() / ctx.opts.fold_bound
+        };
+        SplineSetup { pair_w, samples, structure, prior, fold_coef }
+    }
+
+    /// Smallest det ∇S over the fold sample points (+∞ without samples).
+    pub fn min_det(&self, s: &OctreeSpline) -> f64 {
+        self.samples.iter().map(|w| det(&s.jacobian_from(w))).fold(f64::INFINITY, f64::min)
+    }
+
+    /// Number of sparse rows of the normal equations (3 per free corner).
+    pub fn n_params(&self) -> usize {
+        self.structure.n()
+    }
+}
+
+/// Adds the membrane energy λ∫|∇u|² (trilinear, exact per leaf) to the prior.
+fn membrane(tree: &Octree, lam: f64, prior: &mut BTreeMap<(u32, u32), f64>) {
+    if lam <= 0.0 {
+        return;
+    }
+    let k_ref = unit_stiffness();
+    for l in 0..tree.n_leaves() {
+        let corner_dofs = tree.leaf_corner_dofs(l);
+        let h = tree.leaf_cell(l).1;
+        // Visiting every ordered corner pair with da <= db stores the full Q_ab in the upper entry.
+        for &(ka, da, wa) in &corner_dofs {
+            for &(kb, db, wb) in &corner_dofs {
+                if da <= db {
+                    *prior.entry((da, db)).or_insert(0.0) += lam * h * k_ref[ka][kb] * wa * wb;
+                }
+            }
+        }
+    }
+}
+
+/// Face-adjacent leaf pairs (a, b, face area / centre distance), each adjacency once.
+fn face_neighbours(tree: &Octree) -> Vec<(usize, usize, f64)> {
+    let fine = tree.size() / (1u64 << tree.depth()) as f64;
+    let (o, size) = (tree.origin(), tree.size());
+    (0..tree.n_leaves())
+        .into_par_iter()
+        .map(|l| {
+            let (c, h) = tree.leaf_cell(l);
+            let mut out = Vec::new();
+            for a in 0..3 {
+                for s in [-1.0, 1.0] {
+                    let mut p = c;
+                    p[a] += s * (0.5 * h + 0.5 * fine);
+                    if p[a] <= o[a] || p[a] >= o[a] + size {
+                        continue;
+                    }
+                    let (nb, _) = tree.locate(p);
+                    let hn = tree.leaf_cell(nb).1;
+                    // Found from the smaller side; equal sizes from the + side only.
+                    if hn > 1.5 * h || (hn > 0.75 * h && hn < 1.5 * h && s > 0.0) {
+                        out.push((l, nb, h * h / (0.5 * (h + hn))));
+                    }
+                }
+            }
+            out
+        })
+        .flatten()
+        .collect()
+}
+
+/// Adds the bending energy λ Σ_faces (A/d)|∇u(c_a) − ∇u(c_b)|² (a discrete ∫|∇²u|²) to the prior,
+/// and each pair's dofs as a clique of the sparsity pattern.
+fn bending(
+    tree: &Octree,
+    pairs: &[(usize, usize, f64)],
+    lam: f64,
+    prior: &mut BTreeMap<(u32, u32), f64>,
+    cliques: &mut Vec<Vec<u32>>,
+) {
+    // Per pair: its weight and the gradient difference ∇N_d(c_a) − ∇N_d(c_b) of every dof d.
+    type GradientJump = (f64, Vec<(u32, [f64; 3])>);
+    let diffs: Vec<GradientJump> = pairs
+        .par_iter()
+        .map(|&(a, b, w)| {
+            let (mut wa, mut wb) = (Vec::new(), Vec::new());
+            tree.weights(tree.leaf_cell(a).0, &mut wa);
+            tree.weights(tree.leaf_cell(b).0, &mut wb);
+            let mut diff: Vec<(u32, [f64; 3])> = wa.iter().map(|e| (e.0, e.2)).collect();
+            for e in &wb {
+                match diff.iter_mut().find(|d| d.0 == e.0) {
+                    Some(d) => d.1 = sub(d.1, e.2),
+                    None => diff.push((e.0, scale(e.2, -1.0))),
+                }
+            }
+            diff.sort_unstable_by_key(|d| d.0);
+            (lam * w, diff)
+        })
+        .collect();
+    for (beta, diff) in diffs {
+        for (i, &(da, ga)) in diff.iter().enumerate() {
+            for &(db, gb) in &diff[i..] {
+                *prior.entry((da, db)).or_insert(0.0) += beta * dot(ga, gb);
+            }
+        }
+        cliques.push(diff.iter().map(|d| d.0).collect());
+    }
+}
+
+/// Stiffness of ∫∇N_a·∇N_b over the unit cube (multiply by the side h for a cube of side h).
+fn unit_stiffness() -> [[f64; 8]; 8] {
+    let g = 0.5 / 3f64.sqrt();
+    let mut k = [[0.0; 8]; 8];
+    for gz in [0.5 - g, 0.5 + g] {
+        for gy in [0.5 - g, 0.5 + g] {
+            for gx in [0.5 - g, 0.5 + g] {
+                let d = crate::octree::trilinear_gradient([gx, gy, gz]);
+                for a in 0..8 {
+                    for b in 0..8 {
+                        k[a][b] += 0.125 * dot(d[a], d[b]);
+                    }
+                }
+            }
+        }
+    }
+    k
+}
+
+struct SplineProblem<'c, 'a> {
+    ctx: &'c Context<'a>,
+    base: Composite,
+    setup: &'c SplineSetup,
+    masks: &'c Masks,
+}
+
+impl Problem for SplineProblem<'_, '_> {
+    fn n_params(&self) -> usize {
+        self.setup.n_params()
+    }
+
+    fn evaluate(&self, x: &[f64], jac: &mut Jacobian) -> Result<Vec<f64>, Error> {
+        jac.clear();
+        let mut c = self.base.clone();
+        c.spline.as_mut().expect("spline stage").set_params(x);
+        let sp = c.spline.as_ref().expect("spline stage");
+        let a = c.rigid.matrix();
+        // Per pair: T(M) and ∇(RT∘W) at S(M).
+        let per: Vec<([f64; 3], M3)> = self
+            .setup
+            .pair_w
+            .par_iter()
+            .zip(self.ctx.pairs.par_iter())
+            .map(|(w, p)| {
+                let mut s = self.ctx.atlas[p.node];
+                for &(d, wk, _) in w {
+                    let v = sp.displacements[d as usize];
+                    for k in 0..3 {
+                        s[k] += wk * v[k];
+                    }
+                }
+                (c.rigid.apply(c.warp.apply(s)), mat_mul(&a, &c.warp.jacobian(s)))
+            })
+            .collect();
+        let moved: Vec<[f64; 3]> = per.iter().map(|p| p.0).collect();
+        let hits = self.ctx.query(&moved);
+        let robust = self.ctx.opts.robust;
+        let rows: Vec<(f64, Vec<(u32, f64)>)> = (0..hits.len())
+            .into_par_iter()
+            .map(|i| {
+                if !self.masks.data[i] || !hits[i].distance.is_finite() {
+                    return (0.0, Vec::new());
+                }
+                let coef = self.ctx.pairs[i].coef;
+                let (r, dr) = robust_residual(coef * hits[i].distance, robust);
+                let v = mat_vec(&transpose(&per[i].1), hits[i].gradient);
+                let row = self.setup.pair_w[i]
+                    .iter()
+                    .flat_map(|&(d, wk, _)| (0..3).map(move |k| (3 * d + k as u32, coef * dr * wk * v[k])))
+                    .collect();
+                (r, row)
+            })
+            .collect();
+        let mut res = Vec::with_capacity(rows.len() + self.setup.samples.len());
+        for (i, (r, row)) in rows.into_iter().enumerate() {
+            res.push(r);
+            let t = if row.is_empty() { None } else { Some(i as u32) };
+            jac.push_row(row, t);
+        }
+        if self.ctx.has_sym() {
+            for m in self.ctx.sym_matches(&moved, self.masks)? {
+                let v = mat_vec(&transpose(&per[m.pair].1), m.direction);
+                let row = self.setup.pair_w[m.pair]
+                    .iter()
+                    .flat_map(|&(d, wk, _)| (0..3).map(move |k| (3 * d + k as u32, wk * v[k])));
+                res.push(m.residual);
+                jac.push_row(row, Some(m.pair as u32));
+            }
+        }
+        // Fold penalty: (ε − det ∇S)/ε where det ∇S < ε.
+        if self.setup.fold_coef > 0.0 {
+            let eps = self.ctx.opts.fold_bound;
+            let np = self.ctx.pairs.len();
+            let fc = self.setup.fold_coef;
+            let fold: Vec<(f64, Vec<(u32, f64)>)> = self
+                .setup
+                .samples
+                .par_iter()
+                .map(|w| {
+                    let f = sp.jacobian_from(w);
+                    let dt = det(&f);
+                    if dt >= eps {
+                        return (0.0, Vec::new());
+                    }
+                    let cof = cofactor(&f);
+                    let row = w
+                        .iter()
+                        .flat_map(|&(d, _, g)| (0..3).map(move |k| (3 * d + k as u32, -fc * dot(cof[k], g))))
+                        .collect();
+                    (fc * (eps - dt), row)
+                })
+                .collect();
+            for (s, (r, row)) in fold.into_iter().enumerate() {
+                if row.is_empty() {
+                    continue;
+                }
+                res.push(r);
+                jac.push_row(row, Some((np + s) as u32));
+            }
+        }
+        Ok(res)
+    }
+
+    fn structure(&self) -> Option<&Structure> {
+        Some(&self.setup.structure)
+    }
+
+    fn prior(&self) -> &[(u32, u32, f64)] {
+        &self.setup.prior
+    }
+}
+
+/// Fits the spline displacements of `c` in place.
+pub(crate) fn fit_spline(
+    ctx: &Context<'_>,
+    c: &mut Composite,
+    setup: &SplineSetup,
+    masks: &Masks,
+    lm: &LmOptions,
+) -> Result<LmReport, Error> {
+    let mut x = c.spline.as_ref().map(|s| s.params()).unwrap_or_default();
+    let prob = SplineProblem { ctx, base: c.clone(), setup, masks };
+    let rep = solve(&prob, &mut x, lm)?;
+    if let Some(s) = c.spline.as_mut() {
+        s.set_params(&x);
+    }
+    Ok(rep)
+}
