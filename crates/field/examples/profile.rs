@@ -71,7 +71,8 @@ fn main() {
         t0.elapsed().as_secs_f64(),
         exact.memory_bytes() as f64 / 1e6
     );
-    let queries = shell(100_000, 50.0, 5.0, 3);
+    let n_queries = std::env::var("QUERIES").ok().and_then(|q| q.parse().ok()).unwrap_or(100_000);
+    let queries = shell(n_queries, 50.0, 5.0, 3);
     if what != "octree" {
         let c0 = thread_cpu();
         let sum: f64 = queries.iter().map(|q| exact.query(*q).distance).sum();
@@ -80,7 +81,9 @@ fn main() {
             "exact single queries: {:.2} us CPU each (checksum {sum})",
             dc / queries.len() as f64 * 1e6
         );
-        batch(&exact, &queries, "exact");
+        if std::env::var_os("NO_BATCH").is_none() {
+            batch(&exact, &queries, "exact");
+        }
     }
     if what != "exact" {
         let params = OctreeParams { eps: 0.05, padding: 10.0, ..OctreeParams::default() };

@@ -71,12 +71,18 @@ fn half_area(b: &Aabb) -> f64 {
     if e[0] < 0.0 { 0.0 } else { e[0] * e[1] + e[1] * e[2] + e[2] * e[0] }
 }
 
+/// The larger of `a` and `b` (one `maxsd`; `f64::max` also orders NaNs, which queries never hold).
+#[inline(always)]
+fn max(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
 /// Squared distance from `p` to the box [lo, hi].
 #[inline(always)]
 fn box_dist2(p: [f64; 3], lo: &[f32; 3], hi: &[f32; 3]) -> f64 {
     let mut d2 = 0.0;
     for k in 0..3 {
-        let d = (f64::from(lo[k]) - p[k]).max(p[k] - f64::from(hi[k])).max(0.0);
+        let d = max(max(f64::from(lo[k]) - p[k], p[k] - f64::from(hi[k])), 0.0);
         d2 += d * d;
     }
     d2

@@ -22,7 +22,7 @@ const SORT_MIN: usize = 4096;
 
 /// A distance to a patient point set or surface, queried at any point of space.
 pub trait DistanceField: Sync {
-    /// Distance, closest point, gradient and target index at `x`; never allocates.
+    /// Distance, closest point, gradient and target index at `x`; never allocates (NaN distance at a non-finite `x`).
     fn query(&self, x: [f64; 3]) -> Hit;
 
     /// Queries every point of `xs` into `out` in parallel; bit-identical at any thread count.

@@ -430,6 +430,9 @@ impl DistanceField for OctreeMap {
     /// Interpolated distance; outside the cube, the distance to the closest point estimated at the cube's face.
     #[inline]
     fn query(&self, x: [f64; 3]) -> Hit {
+        if !(x[0].is_finite() && x[1].is_finite() && x[2].is_finite()) {
+            return Hit { distance: f64::NAN, closest: x, gradient: [0.0; 3], index: 0 };
+        }
         let (lo, hi) = (self.origin, self.far);
         let inside = (0..3).all(|k| x[k] >= lo[k] && x[k] <= hi[k]);
         let xc = if inside { x } else { [0, 1, 2].map(|k| x[k].clamp(lo[k], hi[k])) };

@@ -133,6 +133,9 @@ pub(crate) fn nearest_n(tree: &ImmutableKdTree<f64, 3>, x: [f64; 3], k: usize) -
 impl DistanceField for PointField {
     #[inline]
     fn query(&self, x: [f64; 3]) -> Hit {
+        if !(x[0].is_finite() && x[1].is_finite() && x[2].is_finite()) {
+            return Hit { distance: f64::NAN, closest: x, gradient: [0.0; 3], index: 0 };
+        }
         let nearest = self.tree.query(&x).nearest_one::<SquaredEuclidean<f64>>().execute();
         let index = nearest.item as usize;
         let p = self.points[index];

@@ -137,6 +137,9 @@ fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
 impl DistanceField for SurfaceField {
     #[inline]
     fn query(&self, x: [f64; 3]) -> Hit {
+        if !(x[0].is_finite() && x[1].is_finite() && x[2].is_finite()) {
+            return Hit { distance: f64::NAN, closest: x, gradient: [0.0; 3], index: 0 };
+        }
         let mut best_d2 = f64::INFINITY;
         let mut best_c = [0.0; 3];
         let mut best_f = Feature::Face;

@@ -312,3 +312,25 @@ fn surface_statistics_of_concentric_spheres() {
     assert_eq!(surface_distance(&[], &field).count, 0);
     assert!(surface_to_surface(&a, &Surface::default()).is_err());
 }
+
+#[test]
+fn non_finite_queries_give_nan_without_panicking() {
+    use meshmatch_field::{OctreeMap, OctreeParams};
+    let s = sphere([0.0; 3], 5.0, 8, 16);
+    let points = PointField::new(s.vertices.clone()).unwrap();
+    let surface = SurfaceField::new(&s).unwrap();
+    let map = OctreeMap::build(&surface, &OctreeParams { eps: 0.5, padding: 1.0, ..OctreeParams::default() })
+        .unwrap();
+    let bad = [[f64::NAN, 0.0, 0.0], [0.0, f64::INFINITY, 0.0], [0.0, 0.0, f64::NEG_INFINITY]];
+    let fields: [(&dyn DistanceField, usize); 3] =
+        [(&points, s.vertices.len()), (&surface, s.triangles.len()), (&map, s.triangles.len())];
+    for (field, n) in fields {
+        for x in bad {
+            let hit = field.query(x);
+            assert!(hit.distance.is_nan(), "{x:?}: {hit:?}");
+            assert!(hit.index < n, "{x:?}: {hit:?}");
+        }
+        let batch = field.query_vec(&[[f64::NAN; 3], [1.0, 2.0, 3.0]]);
+        assert!(batch[0].distance.is_nan() && batch[1].distance.is_finite());
+    }
+}
