@@ -124,6 +124,8 @@ pub struct OctreeMap {
 /// Per top cell: its entry, children and leaves with local indices, and counters.
 struct Local {
     entry: u32,
+    /// Lattice samples of this top cell by integer position, shared by neighbouring splits.
+    cache: std::collections::HashMap<[u32; 3], Sample>,
     children: Vec<u32>,
     leaves: Vec<Leaf>,
     unresolved: usize,
@@ -193,7 +195,8 @@ fn error_estimate(cell: &Cell, h: f64) -> f64 {
 
 impl Builder<'_> {
     /// Builds the subtree of a cell from its samples; returns its entry (local indices).
-    fn build(&self, origin: [f64; 3], h: f64, depth: u32, cell: &Cell, out: &mut Local) -> u32 {
+    /// `q` is the cell's first corner in units of the deepest possible cell's half edge.
+    fn build(&self, origin: [f64; 3], q: [u32; 3], h: f64, depth: u32, cell: &Cell, out: &mut Local) -> u32 {
         let err = error_estimate(cell, h);
         let dmin = cell.corners.iter().map(|s| s.d.abs()).fold(cell.centre.d.abs(), f64::min);
         let half_diagonal = 0.5 * 3f64.sqrt() * h;
@@ -212,7 +215,10 @@ impl Builder<'_> {
             return LEAF | (out.leaves.len() - 1) as u32;
         }
         // The children's corners form a 3×3×3 lattice (index i + 3j + 9k): the cell's corners and
-        // centre are known, the 12 edge midpoints and 6 face centres are new.
+        // centre are known, the 12 edge midpoints and 6 face centres are new unless a neighbour
+        // that split already sampled them.
+        let half = 1u32 << (self.params.max_depth - depth);
+        let mut queries = 0;
         let mut lattice = [cell.centre; 27];
         for k in 0..3 {
             for j in 0..3 {
@@ -221,17 +227,21 @@ impl Builder<'_> {
                     if i % 2 == 0 && j % 2 == 0 && k % 2 == 0 {
                         lattice[l] = cell.corners[i / 2 + j + 2 * k];
                     } else if l != 13 {
-                        let x = [
-                            origin[0] + 0.5 * h * i as f64,
-                            origin[1] + 0.5 * h * j as f64,
-                            origin[2] + 0.5 * h * k as f64,
-                        ];
-                        lattice[l] = self.field.query(x).into();
-                        out.queries += 1;
+                        let key = [q[0] + half * i as u32, q[1] + half * j as u32, q[2] + half * k as u32];
+                        lattice[l] = *out.cache.entry(key).or_insert_with(|| {
+                            let x = [
+                                origin[0] + 0.5 * h * i as f64,
+                                origin[1] + 0.5 * h * j as f64,
+                                origin[2] + 0.5 * h * k as f64,
+                            ];
+                            queries += 1;
+                            self.field.query(x).into()
+                        });
                     }
                 }
             }
         }
+        out.queries += queries;
         let first = out.children.len();
         out.children.extend_from_slice(&[0; 8]);
         for oct in 0..8 {
@@ -246,7 +256,8 @@ impl Builder<'_> {
             ];
             let centre = self.field.query(o.map(|c| c + 0.25 * h)).into();
             out.queries += 1;
-            let entry = self.build(o, 0.5 * h, depth + 1, &Cell { corners, centre }, out);
+            let qc = [q[0] + half * ox as u32, q[1] + half * oy as u32, q[2] + half * oz as u32];
+            let entry = self.build(o, qc, 0.5 * h, depth + 1, &Cell { corners, centre }, out);
             out.children[first + oct] = entry;
         }
         first as u32
@@ -314,13 +325,17 @@ impl OctreeMap {
                 ];
                 let mut local = Local {
                     entry: 0,
+                    cache: std::collections::HashMap::new(),
                     children: Vec::new(),
                     leaves: Vec::new(),
                     unresolved: 0,
                     queries: 0,
                     depth: levels,
                 };
-                local.entry = builder.build(o, top_h, levels, &cell_samples, &mut local);
+                let unit = 2u32 << (params.max_depth - levels);
+                let q = [i as u32 * unit, j as u32 * unit, k as u32 * unit];
+                local.entry = builder.build(o, q, top_h, levels, &cell_samples, &mut local);
+                local.cache = Default::default();
                 local
             })
             .collect();
