@@ -1,5 +1,6 @@
 //! Speed of the distance fields, each against a baseline measured in the same run:
 //! the point field against raw kiddo, 2 threads against 1, the octree map against the exact field.
+//! `cargo bench -p meshmatch-field -- --warm-up-time 1 --measurement-time 3`
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -88,9 +89,7 @@ fn surfaces(c: &mut Criterion) {
     let mut out = vec![Hit::default(); queries.len()];
     let params = OctreeParams { eps: 0.05, padding: 10.0, ..OctreeParams::default() };
     let p2 = pool(2);
-    let t0 = Instant::now();
     let map = p2.install(|| OctreeMap::build(&exact, &params).unwrap());
-    eprintln!("octree map (2 threads): {:.3} s, {:?}", t0.elapsed().as_secs_f64(), map.stats());
 
     let mut g = c.benchmark_group("surface_100k_triangles_100k_queries");
     g.sample_size(10).throughput(Throughput::Elements(queries.len() as u64));
@@ -105,16 +104,22 @@ fn surfaces(c: &mut Criterion) {
     }
     g.finish();
 
+    // The build takes seconds: timed once per thread count instead of criterion's 10 samples.
     let p1 = pool(1);
     let t0 = Instant::now();
-    let map = p1.install(|| OctreeMap::build(&exact, &params).unwrap());
-    eprintln!("octree map (1 thread): {:.3} s, {} leaves", t0.elapsed().as_secs_f64(), map.stats().leaves);
-    let mut g = c.benchmark_group("octree_build_100k_triangles_eps_0.05");
-    g.sample_size(10);
-    g.bench_function("build_2_threads", |b| {
-        b.iter(|| p2.install(|| black_box(OctreeMap::build(&exact, &params).unwrap().stats())))
-    });
-    g.finish();
+    let map1 = p1.install(|| OctreeMap::build(&exact, &params).unwrap());
+    let one = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    let map2 = p2.install(|| OctreeMap::build(&exact, &params).unwrap());
+    let two = t0.elapsed().as_secs_f64();
+    assert_eq!(map1.stats(), map2.stats());
+    eprintln!(
+        "octree build, eps {}: 1 thread {one:.3} s, 2 threads {two:.3} s, speed-up {:.2}x; {} leaves, {:.1} MB",
+        params.eps,
+        one / two,
+        map2.stats().leaves,
+        map2.stats().bytes as f64 / 1e6
+    );
 }
 
 criterion_group!(benches, nearest_point, surfaces);
