@@ -124,8 +124,6 @@ pub struct OctreeMap {
 /// Per top cell: its entry, children and leaves with local indices, and counters.
 struct Local {
     entry: u32,
-    /// Lattice samples of this top cell by integer position, shared by neighbouring splits.
-    cache: std::collections::HashMap<[u32; 3], Sample>,
     children: Vec<u32>,
     leaves: Vec<Leaf>,
     unresolved: usize,
@@ -148,6 +146,11 @@ fn trilinear(c: &[f64; 8], f: [f64; 3]) -> f64 {
 struct Builder<'a> {
     field: &'a dyn DistanceField,
     params: OctreeParams,
+    /// Corner of the root cube and the deepest cell's half edge: lattice point q is at root + q unit.
+    root: [f64; 3],
+    unit: f64,
+    /// Lattice samples by integer position, shared by neighbouring splits in any top cell.
+    cache: std::sync::Mutex<std::collections::HashMap<[u32; 3], Sample>>,
 }
 
 /// One exact sample: distance, gradient and target index.
@@ -194,6 +197,21 @@ fn error_estimate(cell: &Cell, h: f64) -> f64 {
 }
 
 impl Builder<'_> {
+    /// The exact sample at lattice position `key`, queried once however many cells need it; its
+    /// position depends on `key` only, so the result does not depend on which cell asks first.
+    fn sample(&self, key: [u32; 3], queries: &mut usize) -> Sample {
+        let lock = || self.cache.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(s) = lock().get(&key) {
+            return *s;
+        }
+        let x = [0, 1, 2].map(|k| self.root[k] + self.unit * key[k] as f64);
+        let s: Sample = self.field.query(x).into();
+        if lock().insert(key, s).is_none() {
+            *queries += 1;
+        }
+        s
+    }
+
     /// Builds the subtree of a cell from its samples; returns its entry (local indices).
     /// `q` is the cell's first corner in units of the deepest possible cell's half edge.
     fn build(&self, origin: [f64; 3], q: [u32; 3], h: f64, depth: u32, cell: &Cell, out: &mut Local) -> u32 {
@@ -228,15 +246,7 @@ impl Builder<'_> {
                         lattice[l] = cell.corners[i / 2 + j + 2 * k];
                     } else if l != 13 {
                         let key = [q[0] + half * i as u32, q[1] + half * j as u32, q[2] + half * k as u32];
-                        lattice[l] = *out.cache.entry(key).or_insert_with(|| {
-                            let x = [
-                                origin[0] + 0.5 * h * i as f64,
-                                origin[1] + 0.5 * h * j as f64,
-                                origin[2] + 0.5 * h * k as f64,
-                            ];
-                            queries += 1;
-                            self.field.query(x).into()
-                        });
+                        lattice[l] = self.sample(key, &mut queries);
                     }
                 }
             }
@@ -307,7 +317,14 @@ impl OctreeMap {
         }));
         let hits = field.query_vec(&points);
 
-        let builder = Builder { field, params: *params };
+        let unit_cells = 2u32 << (params.max_depth - levels);
+        let builder = Builder {
+            field,
+            params: *params,
+            root: origin,
+            unit: top_h / unit_cells as f64,
+            cache: Default::default(),
+        };
         let locals: Vec<Local> = (0..n * n * n)
             .into_par_iter()
             .with_max_len(1)
@@ -325,17 +342,14 @@ impl OctreeMap {
                 ];
                 let mut local = Local {
                     entry: 0,
-                    cache: std::collections::HashMap::new(),
                     children: Vec::new(),
                     leaves: Vec::new(),
                     unresolved: 0,
                     queries: 0,
                     depth: levels,
                 };
-                let unit = 2u32 << (params.max_depth - levels);
-                let q = [i as u32 * unit, j as u32 * unit, k as u32 * unit];
+                let q = [i as u32 * unit_cells, j as u32 * unit_cells, k as u32 * unit_cells];
                 local.entry = builder.build(o, q, top_h, levels, &cell_samples, &mut local);
-                local.cache = Default::default();
                 local
             })
             .collect();
