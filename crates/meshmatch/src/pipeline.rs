@@ -236,6 +236,13 @@ pub fn read_job(opts: &Options) -> Result<Job, Error> {
     atlas.unit = Some(atlas_unit);
     meshmatch_io::convert_units(&mut atlas, Unit::Millimetre);
     check_size(&opts.atlas, "atlas", &atlas.points, atlas_unit, "--atlas-units")?;
+    // A match set that is not in the atlas but names a file is a list of node numbers.
+    for set in opts.matches.iter().filter_map(|m| m.set.as_deref()) {
+        if !atlas.node_sets.contains_key(set) && Path::new(set).is_file() {
+            let labels = meshmatch_io::read_node_labels(Path::new(set))?;
+            meshmatch_io::insert_node_set(&mut atlas, set, &labels)?;
+        }
+    }
     let patient_unit = opts.patient_units.unwrap_or(Unit::Millimetre);
     let k = patient_unit.in_mm();
     let mut patients = Vec::new();
@@ -365,7 +372,8 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
     let atlas = &job.atlas;
     atlas.validate().map_err(|source| Error::Mesh { path: job.atlas_source.clone().into(), source })?;
     let mut report = Report::default();
-    let boundary = boundary_faces(atlas);
+    let boundary = boundary_faces(atlas)
+        .map_err(|source| Error::Mesh { path: job.atlas_source.clone().into(), source })?;
     let boundary_nodes = face_nodes(&boundary);
     report.inputs.atlas = AtlasInput {
         path: job.atlas_source.clone(),
@@ -499,42 +507,50 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
     let params = job.settings.regularization.params()?;
     let mut matched = atlas.clone();
     matched.points = matched_points.clone();
-    let (points, reg_report, failed) =
-        match meshmatch_regularize::regularize_with_rest(&matched, Some(&atlas.points), &params) {
-            Ok(r) => (r.points, r.report, Vec::new()),
-            Err(meshmatch_regularize::Error::NotValid { elements, partial, .. }) => {
-                if !job.allow_invalid {
-                    return Err(Error::NotValid { elements });
+    let mut failed = Vec::new();
+    let points = if job.settings.regularization.enabled {
+        let (points, reg_report, f) =
+            match meshmatch_regularize::regularize_with_rest(&matched, Some(&atlas.points), &params) {
+                Ok(r) => (r.points, r.report, Vec::new()),
+                Err(meshmatch_regularize::Error::NotValid { elements, partial, .. }) => {
+                    if !job.allow_invalid {
+                        return Err(Error::NotValid { elements });
+                    }
+                    (partial.points, partial.report, elements)
                 }
-                (partial.points, partial.report, elements)
-            }
-            Err(e) => return Err(Error::Regularize(e)),
-        };
-    report.regularization = Some(RegularizationStats {
-        strategy: reg_report.strategy.name().into(),
-        irregular_before: reg_report.irregular_before,
-        irregular_after: reg_report.irregular_after,
-        invalid_before: reg_report.invalid_before,
-        invalid_after: reg_report.invalid_after,
-        iterations: reg_report.iterations,
-        solver_iterations: reg_report.solver_iterations,
-        nodes_moved: reg_report.nodes_moved,
-        max_move: reg_report.max_move * k_out,
-        surface_nodes_moved: reg_report.surface_nodes_moved,
-        max_surface_move: reg_report.max_surface_move * k_out,
-        surface_radius: reg_report.surface_radius * k_out,
-    });
+                Err(e) => return Err(Error::Regularize(e)),
+            };
+        failed = f;
+        report.regularization = Some(RegularizationStats {
+            strategy: reg_report.strategy.name().into(),
+            irregular_before: reg_report.irregular_before,
+            irregular_after: reg_report.irregular_after,
+            invalid_before: reg_report.invalid_before,
+            invalid_after: reg_report.invalid_after,
+            iterations: reg_report.iterations,
+            solver_iterations: reg_report.solver_iterations,
+            nodes_moved: reg_report.nodes_moved,
+            max_move: reg_report.max_move * k_out,
+            surface_nodes_moved: reg_report.surface_nodes_moved,
+            max_surface_move: reg_report.max_surface_move * k_out,
+            surface_radius: reg_report.surface_radius * k_out,
+        });
+        progress.end(
+            "regularize",
+            &format!(
+                "{} → {} irregular, {} → {} not certified",
+                reg_report.irregular_before,
+                reg_report.irregular_after,
+                reg_report.invalid_before,
+                reg_report.invalid_after
+            ),
+        );
+        points
+    } else {
+        progress.end("regularize", "skipped");
+        matched_points.clone()
+    };
     report.timings.insert("regularize".into(), t.elapsed().as_secs_f64());
-    progress.end(
-        "regularize",
-        &format!(
-            "{} → {} irregular, {} → {} not certified",
-            reg_report.irregular_before,
-            reg_report.irregular_after,
-            reg_report.invalid_before,
-            reg_report.invalid_after
-        ),
-    );
 
     // Certify the result.
     let t = Instant::now();

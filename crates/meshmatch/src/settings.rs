@@ -36,6 +36,8 @@ impl Default for Field {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Regularization {
+    /// Whether to regularise at all (`false` stops after applying T, as `meshmatch register` does).
+    pub enabled: bool,
     /// "untangle" (default) or "paper".
     pub strategy: String,
     /// Largest move of a surface node in mm; unset means a quarter of the mean edge length.
@@ -52,6 +54,7 @@ impl Default for Regularization {
     fn default() -> Self {
         let d = meshmatch_regularize::Params::default();
         Regularization {
+            enabled: true,
             strategy: d.strategy.name().to_string(),
             surface_radius: d.surface_radius,
             min_quality: d.min_quality,

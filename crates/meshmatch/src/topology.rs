@@ -1,30 +1,10 @@
-//! Boundary faces and nodes (a private helper until meshmatch-mesh's topology lands).
+//! Boundary faces of the atlas (from `meshmatch_mesh::topology`) and the face lists of match terms.
 
-use std::collections::HashMap;
+use meshmatch_mesh::{Mesh, topology};
 
-use meshmatch_mesh::Mesh;
-
-/// Boundary faces (corner nodes, wound outward) in a deterministic order.
-pub(crate) fn boundary_faces(mesh: &Mesh) -> Vec<Vec<usize>> {
-    let mut seen: HashMap<Vec<usize>, (u32, usize)> = HashMap::new();
-    let mut faces: Vec<Vec<usize>> = Vec::new();
-    for (kind, nodes) in mesh.cells() {
-        for face in kind.faces() {
-            let global: Vec<usize> = face.iter().map(|&l| nodes[l]).collect();
-            let mut key = global.clone();
-            key.sort_unstable();
-            let e = seen.entry(key).or_insert((0, faces.len()));
-            if e.0 == 0 {
-                faces.push(global);
-            }
-            e.0 += 1;
-        }
-    }
-    let mut keep = vec![false; faces.len()];
-    for (count, idx) in seen.values() {
-        keep[*idx] = *count == 1;
-    }
-    faces.into_iter().zip(keep).filter_map(|(f, k)| k.then_some(f)).collect()
+/// Boundary faces (corner nodes, wound outward), ordered by element then local face.
+pub(crate) fn boundary_faces(mesh: &Mesh) -> Result<Vec<Vec<usize>>, meshmatch_mesh::Error> {
+    Ok(topology::boundary_faces(mesh)?.iter().map(|f| f.nodes().to_vec()).collect())
 }
 
 /// Sorted unique nodes of some faces.
