@@ -99,8 +99,10 @@ pub struct Options {
     pub init: Init,
     /// Stages in order.
     pub stages: Vec<Stage>,
-    /// Solver tolerances per stage.
+    /// Solver tolerances of the global stages.
     pub lm: LmOptions,
+    /// Solver tolerances of the spline stages (each iteration is a sparse Cholesky factorisation).
+    pub spline_lm: LmOptions,
     /// Robust loss or rejection.
     pub robust: Robust,
     /// Weight of the symmetric term (patient points to the nearest deformed atlas node) relative to
@@ -135,10 +137,11 @@ impl Default for Options {
                 Stage::Spline { depth: 5 },
             ],
             lm: LmOptions { max_iterations: 30, relative_decrease: 1e-5, ..LmOptions::default() },
+            spline_lm: LmOptions { max_iterations: 10, relative_decrease: 1e-3, ..LmOptions::default() },
             robust: Robust::Mad { k: 3.0 },
-            symmetric_weight: 0.5,
+            symmetric_weight: 0.0,
             smoothness: 0.05,
-            bending: 1.0,
+            bending: 0.0,
             fold_bound: 0.2,
             fold_weight: 10.0,
             min_nodes_per_cell: 1,
@@ -245,7 +248,7 @@ pub fn register(atlas: &[[f64; 3]], terms: &[MatchTerm<'_>], opts: &Options) -> 
             }
             inliers = masks.data.iter().filter(|&&m| m).count();
             let rep = match &setup {
-                Some(setup) => fit_spline(&ctx, &mut composite, setup, &masks, &opts.lm)?,
+                Some(setup) => fit_spline(&ctx, &mut composite, setup, &masks, &opts.spline_lm)?,
                 None => fit_global(&ctx, &mut composite, stage, &masks, &opts.lm)?,
             };
             iterations += rep.iterations;
@@ -285,6 +288,7 @@ fn principal_axes_init(
     mdiag: f64,
 ) -> Result<Similarity, Error> {
     const KEEP: f64 = 0.8;
+    const REFINED: usize = 6;
     let patient: Vec<[f64; 3]> = ctx.terms.iter().flat_map(|t| t.patient_points.iter().copied()).collect();
     if patient.is_empty() {
         return Err(Error::Invalid(
@@ -293,10 +297,18 @@ fn principal_axes_init(
     }
     let short = LmOptions { max_iterations: 8, ..ctx.opts.lm.clone() };
     let sym_weight = ctx.opts.symmetric_weight.max(1.0);
-    let mut best: Option<(f64, Similarity)> = None;
-    for cand in principal_axes_candidates(matched, &patient) {
+    // Screen every candidate by its score as it stands, then refine the most promising few.
+    let mut screened: Vec<(f64, usize, Composite)> = Vec::new();
+    for (k, cand) in principal_axes_candidates(matched, &patient).into_iter().enumerate() {
         let mut c = composite.clone();
         c.rigid = recenter(&cand, center);
+        ctx.set_pairs(mdiag * c.rigid.scale, sym_weight)?;
+        screened.push((ctx.score(&c, KEEP)?, k, c));
+    }
+    screened.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    screened.truncate(REFINED);
+    let mut best: Option<(f64, Similarity)> = None;
+    for (_, _, mut c) in screened {
         ctx.set_pairs(mdiag * c.rigid.scale, sym_weight)?;
         for _ in 0..2 {
             let masks = ctx.masks(&c, Robust::Trim { keep: KEEP })?;

@@ -38,8 +38,16 @@ impl SplineSetup {
         let pair_w: Vec<Weights> = ctx.pairs.par_iter().map(|p| weights_at(ctx.atlas[p.node])).collect();
         let mut samples = Vec::new();
         if ctx.opts.fold_bound > 0.0 {
+            // The atlas nodes and 8 points inside every leaf (local coordinates 0.2 and 0.8), where
+            // the trilinear det ∇S is near its extremes.
             let mut pts: Vec<[f64; 3]> = ctx.atlas.to_vec();
-            pts.extend((0..tree.n_leaves()).map(|l| tree.leaf_cell(l).0));
+            for l in 0..tree.n_leaves() {
+                let (c, h) = tree.leaf_cell(l);
+                for k in 0..8 {
+                    let off = [0, 1, 2].map(|a| if (k >> a) & 1 == 1 { 0.3 * h } else { -0.3 * h });
+                    pts.push(add(c, off));
+                }
+            }
             samples = pts.par_iter().map(|&p| weights_at(p)).collect();
         }
         let n_w: f64 = ctx.pairs.iter().map(|p| ctx.terms[p.term].weight).sum();
@@ -54,7 +62,7 @@ impl SplineSetup {
         membrane(tree, ctx.opts.smoothness * n_w / tree.size().powi(3), &mut prior_map);
         if ctx.opts.bending > 0.0 {
             let pairs = face_neighbours(tree);
-            bending(tree, &pairs, ctx.opts.bending * n_w / tree.size(), &mut prior_map, &mut cliques);
+            bending(tree, &pairs, ctx.opts.bending * n_w / tree.size().powi(2), &mut prior_map, &mut cliques);
         }
         let mut prior = Vec::with_capacity(3 * prior_map.len());
         for ((da, db), v) in prior_map {
@@ -132,7 +140,7 @@ fn face_neighbours(tree: &Octree) -> Vec<(usize, usize, f64)> {
                     let hn = tree.leaf_cell(nb).1;
                     // Found from the smaller side; equal sizes from the + side only.
                     if hn > 1.5 * h || (hn > 0.75 * h && hn < 1.5 * h && s > 0.0) {
-                        out.push((l, nb, h * h / (0.5 * (h + hn))));
+                        out.push((l, nb, h * h));
                     }
                 }
             }

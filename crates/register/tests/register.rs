@@ -231,7 +231,9 @@ fn bend_and_bulge_of_a_femur_are_recovered() {
         weight: 1.0,
         sigma: Some(noise),
     }];
-    let reg = register(&atlas.points, &terms, &Options::default()).unwrap();
+    // Noisy points: the bending energy keeps the fine spline levels from chasing the noise.
+    let opts = Options { bending: 1.0, ..Options::default() };
+    let reg = register(&atlas.points, &terms, &opts).unwrap();
     let mut fitted = atlas.clone();
     apply_to_mesh(&Transform::Composite(reg.transform.clone()), &mut fitted);
     let surf = true_surface(&atlas, &truth);
@@ -370,30 +372,32 @@ fn bad_input_is_an_error() {
     assert!(register(&[], &ok, &Options::default()).is_err());
 }
 
-/// Samples for the fold count: atlas nodes pulled towards the centre (inside the shape).
-fn interior_samples(atlas: &[[f64; 3]]) -> Vec<[f64; 3]> {
+/// Samples for the fold count: a 2 mm grid over the dimple's neighbourhood.
+fn dimple_samples() -> Vec<[f64; 3]> {
     let mut out = Vec::new();
-    for p in atlas {
-        for f in [0.97, 0.9, 0.8, 0.6] {
-            out.push(p.map(|c| c * f));
+    for i in 0..20 {
+        for j in 0..20 {
+            for k in 0..20 {
+                out.push([40.0 + 2.0 * i as f64, -20.0 + 2.0 * j as f64, -20.0 + 2.0 * k as f64]);
+            }
         }
     }
     out
 }
 
 #[test]
-#[ignore = "known failing (issue 5): never finished within the session; too slow at spline depth 6"]
-fn known_failing_fold_prevention_reduces_inverted_samples() {
-    // A deep narrow dimple: nodes must move 18 mm inward over a 9 mm radius.
+#[ignore = "known failing (issue 5): with the penalty 16 of 8,000 dimple samples have det < 0.3 (min 0.05), without it 0 (min 0.47)"]
+fn known_failing_fold_prevention_keeps_det_above_the_bound() {
+    // A deep narrow dimple: nodes must move 22 mm inward over an 8 mm radius.
     let dimple = |p: [f64; 3]| {
         let c = [64.0, 0.0, 0.0];
         let d2 = (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2);
-        let w = 18.0 * (-d2 / (2.0 * 9.0f64.powi(2))).exp();
+        let w = 22.0 * (-d2 / (2.0 * 8.0f64.powi(2))).exp();
         let n = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt().max(1e-9);
         [p[0] - w * p[0] / n, p[1] - w * p[1] / n, p[2] - w * p[2] / n]
     };
     let (atlas, field, pts) = case(&dimple);
-    let samples = interior_samples(&atlas);
+    let samples = dimple_samples();
     let terms = [MatchTerm {
         nodes: (0..atlas.len()).collect(),
         field: &field,
@@ -404,7 +408,7 @@ fn known_failing_fold_prevention_reduces_inverted_samples() {
     let fit = |fold_bound: f64| {
         let opts = Options {
             init: Init::None,
-            stages: vec![Stage::Spline { depth: 4 }, Stage::Spline { depth: 5 }, Stage::Spline { depth: 6 }],
+            stages: vec![Stage::Spline { depth: 3 }, Stage::Spline { depth: 4 }, Stage::Spline { depth: 5 }],
             smoothness: 1e-5,
             fold_bound,
             fold_weight: 100.0,
@@ -422,14 +426,15 @@ fn known_failing_fold_prevention_reduces_inverted_samples() {
                     + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0])
             })
             .collect();
-        let inverted = dets.iter().filter(|&&d| d <= 0.0).count();
+        // Samples where det ∇T is below the bound the penalty keeps it above (0.3).
+        let inverted = dets.iter().filter(|&&d| d < 0.3).count();
         let min = dets.iter().copied().fold(f64::INFINITY, f64::min);
         (inverted, min, reg.stages.last().unwrap().rms, reg.stages.last().unwrap().min_det)
     };
     let off = fit(0.0);
     let on = fit(0.3);
     eprintln!("fold penalty off: {off:?}\nfold penalty on: {on:?}");
-    assert!(off.0 > 0, "without the penalty the fit folds somewhere ({off:?})");
-    assert!(on.0 < off.0, "the penalty reduces inverted samples: {on:?} vs {off:?}");
+    assert!(off.0 > 0, "without the penalty det ∇T falls below 0.3 somewhere ({off:?})");
+    assert!(on.0 < off.0, "the penalty reduces the samples below the bound: {on:?} vs {off:?}");
     assert!(on.1 > off.1);
 }
