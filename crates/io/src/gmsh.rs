@@ -512,8 +512,14 @@ fn read_elements4(c: &mut Cur, raw: &mut Raw, entities: &BTreeMap<(u8, i64), Vec
 
 fn read_data(c: &mut Cur) -> Result<RawData, Error> {
     let ns = c.tint("string tag count")?;
+    if !(0..=1024).contains(&ns) {
+        return Err(c.text_err(format!("{ns} string tags (at most 1024)")));
+    }
     let mut name = String::from("data");
     for i in 0..ns {
+        if c.pos >= c.b.len() {
+            return Err(c.text_err("file ends in the string tags of a data view"));
+        }
         let s = c.rest_of_line();
         let s = if i == 0 && s.trim().is_empty() { c.rest_of_line() } else { s };
         if i == 0 {

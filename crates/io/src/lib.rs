@@ -237,10 +237,32 @@ pub fn convert_units(mesh: &mut Mesh, to: Unit) {
     mesh.unit = Some(to);
 }
 
-/// Entry points for the cargo-fuzz targets in `fuzz/` (not a stable API).
+/// Entry points for the fuzz drivers (`cargo xtask fuzz`, `fuzz/`); not a stable API.
+///
+/// Each takes arbitrary bytes, runs the parsers and returns a signature of the outcomes
+/// (which succeeded, and the error messages with their numbers blanked), so a driver
+/// can keep inputs that reach new outcomes.
 #[doc(hidden)]
 pub mod fuzz {
+    use std::hash::{Hash, Hasher};
     use std::path::Path;
+
+    /// The fuzz targets, in the order of [`run`].
+    pub const TARGETS: &[&str] = &["vtk_legacy", "vtu", "abaqus", "gmsh", "ansys", "tetgen", "surfaces"];
+
+    /// Runs target `name` on `b` (None for an unknown name).
+    pub fn run(name: &str, b: &[u8]) -> Option<u64> {
+        Some(match name {
+            "vtk_legacy" => vtk_legacy(b),
+            "vtu" => vtu(b),
+            "abaqus" => abaqus(b),
+            "gmsh" => gmsh(b),
+            "ansys" => ansys(b),
+            "tetgen" => tetgen(b),
+            "surfaces" => surfaces(b),
+            _ => return None,
+        })
+    }
 
     fn text(b: &[u8]) -> String {
         String::from_utf8_lossy(b).into_owned()
@@ -251,49 +273,95 @@ pub mod fuzz {
         (text(&b[..at]), text(b.get(at + 1..).unwrap_or(&[])))
     }
 
-    fn check(m: Result<meshmatch_mesh::Mesh, crate::Error>) {
-        if let Ok(m) = m {
-            let _ = m.validate();
+    /// Adds one outcome to the signature: Ok, or the error message without its digits and
+    /// quoted tokens.
+    fn note<T>(h: &mut std::collections::hash_map::DefaultHasher, r: &Result<T, crate::Error>) {
+        match r {
+            Ok(_) => 0u8.hash(h),
+            Err(e) => {
+                let mut quoted = false;
+                let mut kept = String::new();
+                for c in e.to_string().chars() {
+                    if c == '\'' {
+                        quoted = !quoted;
+                    } else if !quoted && !c.is_ascii_digit() {
+                        kept.push(c);
+                    }
+                }
+                kept.hash(h)
+            }
         }
     }
 
+    fn mesh(
+        h: &mut std::collections::hash_map::DefaultHasher,
+        r: Result<meshmatch_mesh::Mesh, crate::Error>,
+    ) {
+        note(h, &r);
+        if let Ok(m) = r {
+            m.validate().is_ok().hash(h);
+        }
+    }
+
+    fn hasher() -> std::collections::hash_map::DefaultHasher {
+        std::collections::hash_map::DefaultHasher::new()
+    }
+
     /// Legacy VTK, as a mesh and as a surface.
-    pub fn vtk_legacy(b: &[u8]) {
-        check(crate::vtk_legacy::read_mesh(Path::new("fuzz.vtk"), b).map(|r| r.0));
-        let _ = crate::vtk_legacy::read_surface(Path::new("fuzz.vtk"), b);
+    pub fn vtk_legacy(b: &[u8]) -> u64 {
+        let mut h = hasher();
+        mesh(&mut h, crate::vtk_legacy::read_mesh(Path::new("fuzz.vtk"), b).map(|r| r.0));
+        note(&mut h, &crate::vtk_legacy::read_surface(Path::new("fuzz.vtk"), b));
+        h.finish()
     }
-    /// VTK XML (vtkio or the raw appended reader).
-    pub fn vtu(b: &[u8]) {
-        check(crate::vtu::read_mesh(Path::new("fuzz.vtu"), b).map(|r| r.0));
+    /// VTK XML (vtkio or the raw appended reader), as a mesh and as a surface.
+    pub fn vtu(b: &[u8]) -> u64 {
+        let mut h = hasher();
+        mesh(&mut h, crate::vtu::read_mesh(Path::new("fuzz.vtu"), b).map(|r| r.0));
+        note(&mut h, &crate::vtu::read_surface(Path::new("fuzz.vtp"), b));
+        h.finish()
     }
-    /// Abaqus deck, as a mesh and as a surface.
-    pub fn abaqus(b: &[u8]) {
+    /// Abaqus deck, as a mesh and as a surface (`*INCLUDE` cannot find files).
+    pub fn abaqus(b: &[u8]) -> u64 {
+        let mut h = hasher();
         let t = text(b);
-        check(crate::abaqus::parse_mesh(Path::new("/nonexistent/fuzz.inp"), &t).map(|r| r.0));
-        let _ = crate::abaqus::parse_surface(Path::new("/nonexistent/fuzz.inp"), &t);
+        mesh(&mut h, crate::abaqus::parse_mesh(Path::new("/nonexistent/fuzz.inp"), &t).map(|r| r.0));
+        note(&mut h, &crate::abaqus::parse_surface(Path::new("/nonexistent/fuzz.inp"), &t));
+        h.finish()
     }
     /// Gmsh MSH.
-    pub fn gmsh(b: &[u8]) {
-        check(crate::gmsh::read(Path::new("fuzz.msh"), b).map(|r| r.0));
+    pub fn gmsh(b: &[u8]) -> u64 {
+        let mut h = hasher();
+        mesh(&mut h, crate::gmsh::read(Path::new("fuzz.msh"), b).map(|r| r.0));
+        h.finish()
     }
     /// ANSYS pair: the node text, a NUL byte, the element text.
-    pub fn ansys(b: &[u8]) {
+    pub fn ansys(b: &[u8]) -> u64 {
+        let mut h = hasher();
         let (n, e) = halves(b);
-        check(crate::ansys::parse(Path::new("fuzz.node"), &n, Path::new("fuzz.elem"), &e).map(|r| r.0));
+        mesh(
+            &mut h,
+            crate::ansys::parse(Path::new("fuzz.node"), &n, Path::new("fuzz.elem"), &e).map(|r| r.0),
+        );
+        h.finish()
     }
     /// TetGen pair: the node text, a NUL byte, the element text.
-    pub fn tetgen(b: &[u8]) {
+    pub fn tetgen(b: &[u8]) -> u64 {
+        let mut h = hasher();
         let (n, e) = halves(b);
-        check(crate::tetgen::parse(Path::new("fuzz.node"), &n, Path::new("fuzz.ele"), &e));
+        mesh(&mut h, crate::tetgen::parse(Path::new("fuzz.node"), &n, Path::new("fuzz.ele"), &e));
+        h.finish()
     }
     /// STL, OBJ, PLY, XYZ and landmark/label lists.
-    pub fn surfaces(b: &[u8]) {
+    pub fn surfaces(b: &[u8]) -> u64 {
+        let mut h = hasher();
         let t = text(b);
-        let _ = crate::stl::parse(Path::new("fuzz.stl"), b);
-        let _ = crate::ply::parse(Path::new("fuzz.ply"), b);
-        let _ = crate::obj::parse(Path::new("fuzz.obj"), &t);
-        let _ = crate::points::parse_xyz(Path::new("fuzz.xyz"), &t);
-        let _ = crate::points::parse_landmarks(Path::new("fuzz.csv"), &t);
-        let _ = crate::points::parse_node_labels(Path::new("fuzz.node"), &t);
+        note(&mut h, &crate::stl::parse(Path::new("fuzz.stl"), b));
+        note(&mut h, &crate::ply::parse(Path::new("fuzz.ply"), b));
+        note(&mut h, &crate::obj::parse(Path::new("fuzz.obj"), &t));
+        note(&mut h, &crate::points::parse_xyz(Path::new("fuzz.xyz"), &t));
+        note(&mut h, &crate::points::parse_landmarks(Path::new("fuzz.csv"), &t));
+        note(&mut h, &crate::points::parse_node_labels(Path::new("fuzz.node"), &t));
+        h.finish()
     }
 }

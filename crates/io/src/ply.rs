@@ -206,6 +206,21 @@ pub(crate) fn parse(path: &Path, b: &[u8]) -> Result<Surface, Error> {
         let normal_idx = (find("nx"), find("ny"), find("nz"));
         let face_idx = find("vertex_indices").or_else(|| find("vertex_index"));
         let mut vals = vec![0.0; el.props.len()];
+        // Each item of an element with properties takes at least one byte.
+        if el.props.is_empty() {
+            continue;
+        }
+        if el.count > b.len() {
+            return Err(invalid(
+                path,
+                format!(
+                    "element '{}': {} items is more than a {}-byte file holds",
+                    el.name,
+                    el.count,
+                    b.len()
+                ),
+            ));
+        }
         for item in 0..el.count {
             let mut list: Vec<usize> = Vec::new();
             for (k, p) in el.props.iter().enumerate() {

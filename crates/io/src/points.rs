@@ -121,7 +121,8 @@ pub(crate) fn parse_node_labels(path: &Path, text: &str) -> Result<Vec<u64>, Err
             continue;
         }
         let toks = split_fortran(raw);
-        out.push(parse_u64(toks[0], path, line, "node number")?);
+        let first = toks.first().ok_or_else(|| syntax(path, line, "no node number on this line"))?;
+        out.push(parse_u64(first, path, line, "node number")?);
     }
     if out.is_empty() {
         return Err(invalid(path, "no node numbers"));

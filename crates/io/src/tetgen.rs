@@ -74,10 +74,19 @@ pub(crate) fn parse(
     if dim != 3 {
         return Err(syntax(node_path, hline, format!("dimension {dim}: only 3 is supported")));
     }
+    // Each node and each attribute of a line takes at least two characters.
+    if n > node_text.len() / 2 || n_attr > node_text.len() / 2 {
+        return Err(syntax(
+            node_path,
+            hline,
+            format!("{n} nodes with {n_attr} attributes: more than a {}-byte file holds", node_text.len()),
+        ));
+    }
     let per = 4 + n_attr + has_marker as usize;
-    let mut labels = Vec::with_capacity(n.min(1 << 24));
-    let mut points = Vec::with_capacity(n.min(1 << 24));
-    let mut attrs = vec![Vec::with_capacity(n.min(1 << 24)); n_attr];
+    let cap = n.min(node_text.len() / (2 * per) + 1);
+    let mut labels = Vec::with_capacity(cap);
+    let mut points = Vec::with_capacity(cap);
+    let mut attrs = vec![Vec::with_capacity(cap); n_attr];
     let mut markers = Vec::new();
     for _ in 0..n {
         let (line, l) = lines.next().ok_or_else(|| {
@@ -125,8 +134,18 @@ pub(crate) fn parse(
     if npe != 4 {
         return Err(syntax(ele_path, hline, format!("{npe} nodes per tetrahedron: only 4 is supported")));
     }
+    if n_ele > ele_text.len() / 2 || has_region > ele_text.len() / 2 {
+        return Err(syntax(
+            ele_path,
+            hline,
+            format!(
+                "{n_ele} elements with {has_region} attributes: more than a {}-byte file holds",
+                ele_text.len()
+            ),
+        ));
+    }
     let per = 1 + npe + has_region;
-    let mut ids = Vec::with_capacity(n_ele.min(1 << 24));
+    let mut ids = Vec::with_capacity(n_ele.min(ele_text.len() / (2 * per) + 1));
     for _ in 0..n_ele {
         let (line, l) = lines.next().ok_or_else(|| {
             invalid(

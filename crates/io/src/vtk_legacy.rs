@@ -60,7 +60,14 @@ impl<'a> Cur<'a> {
 
     fn usize(&mut self, what: &str) -> Result<usize, Error> {
         let t = self.expect(what)?;
-        t.parse::<usize>().map_err(|_| self.err(format!("{what}: '{t}' is not a non-negative integer")))
+        let n = t
+            .parse::<usize>()
+            .map_err(|_| self.err(format!("{what}: '{t}' is not a non-negative integer")))?;
+        // Every counted item takes at least one byte: larger counts cannot be true.
+        if n > self.b.len() {
+            return Err(self.err(format!("{what}: {n} is more than a {}-byte file can hold", self.b.len())));
+        }
+        Ok(n)
     }
 
     /// The rest of the current line (without the newline), moving past it.
@@ -132,7 +139,7 @@ impl<'a> Cur<'a> {
                 )
             })
         } else if float {
-            let mut v = Vec::with_capacity(n.min(1 << 26));
+            let mut v = Vec::with_capacity(n.min(self.b.len() - self.pos.min(self.b.len())));
             for _ in 0..n {
                 let t = self.expect(what)?;
                 let x = t.parse::<f64>().map_err(|_| self.err(format!("{what}: '{t}' is not a number")))?;
@@ -140,7 +147,7 @@ impl<'a> Cur<'a> {
             }
             Ok(DataValues::F64(v))
         } else {
-            let mut v = Vec::with_capacity(n.min(1 << 26));
+            let mut v = Vec::with_capacity(n.min(self.b.len() - self.pos.min(self.b.len())));
             for _ in 0..n {
                 let t = self.expect(what)?;
                 let x = t.parse::<i64>().map_err(|_| self.err(format!("{what}: '{t}' is not an integer")))?;
@@ -270,7 +277,7 @@ pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<VtkData, Error> {
                 let n = c.usize("point count")?;
                 let dtype = c.expect("point data type")?;
                 let start = c.pos;
-                let v = c.values(dtype, 3 * n, "point coordinates")?;
+                let v = c.values(dtype, n.saturating_mul(3), "point coordinates")?;
                 let mut pts = Vec::with_capacity(n);
                 for i in 0..n {
                     let p = [v.get_f64(3 * i), v.get_f64(3 * i + 1), v.get_f64(3 * i + 2)];
@@ -408,7 +415,7 @@ pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<VtkData, Error> {
                         arrays.push(DataArray {
                             name,
                             components: comps,
-                            values: c.values(dtype, n * comps, "scalars")?,
+                            values: c.values(dtype, n.saturating_mul(comps), "scalars")?,
                         });
                     }
                     "VECTORS" | "NORMALS" => {
@@ -439,25 +446,25 @@ pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<VtkData, Error> {
                         arrays.push(DataArray {
                             name,
                             components: dim,
-                            values: c.values(dtype, n * dim, "texture coordinates")?,
+                            values: c.values(dtype, n.saturating_mul(dim), "texture coordinates")?,
                         });
                     }
                     "LOOKUP_TABLE" => {
                         c.expect("table name")?;
                         let size = c.usize("table size")?;
                         if c.binary {
-                            c.values("unsigned_char", 4 * size, "lookup table")?;
+                            c.values("unsigned_char", size.saturating_mul(4), "lookup table")?;
                         } else {
-                            c.values("float", 4 * size, "lookup table")?;
+                            c.values("float", size.saturating_mul(4), "lookup table")?;
                         }
                     }
                     "COLOR_SCALARS" => {
                         let name = decode_name(c.expect("array name")?);
                         let comps = c.usize("component count")?;
                         let v = if c.binary {
-                            c.values("unsigned_char", n * comps, "colors")?
+                            c.values("unsigned_char", n.saturating_mul(comps), "colors")?
                         } else {
-                            c.values("float", n * comps, "colors")?
+                            c.values("float", n.saturating_mul(comps), "colors")?
                         };
                         arrays.push(DataArray { name, components: comps, values: v });
                     }

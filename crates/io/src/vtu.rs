@@ -35,9 +35,21 @@ pub(crate) fn parse(path: &Path, b: &[u8]) -> Result<VtkData, Error> {
     if is_raw_appended(b) {
         return raw::parse(path, b);
     }
-    let vtk = model::Vtk::parse_xml(std::io::BufReader::new(b))
-        .map_err(|e| invalid(path, format!("not a readable VTK XML file: {e}")))?;
-    from_model(path, vtk)
+    // vtkio 0.7.0-rc2 panics on some malformed data (slicing past a base64 header or block
+    // size it trusts); our readers never panic, so such a panic becomes an error.
+    let parsed = std::panic::catch_unwind(|| {
+        let vtk = model::Vtk::parse_xml(std::io::BufReader::new(b))
+            .map_err(|e| invalid(path, format!("not a readable VTK XML file: {e}")))?;
+        from_model(path, vtk)
+    });
+    parsed.unwrap_or_else(|p| {
+        let what = p
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        Err(invalid(path, format!("corrupt VTK XML data (vtkio failed decoding it: {what})")))
+    })
 }
 
 fn buffer_values(path: &Path, what: &str, buf: IOBuffer) -> Result<DataValues, Error> {
@@ -206,34 +218,6 @@ pub(crate) fn read_surface(path: &Path, b: &[u8]) -> Result<Surface, Error> {
     parse(path, b)?.into_surface(path)
 }
 
-fn to_attr(a: &DataArray) -> Attribute {
-    let data = match &a.values {
-        DataValues::F64(v) => IOBuffer::F64(v.clone()),
-        DataValues::I64(v) => match v.iter().all(|&x| i32::try_from(x).is_ok()) {
-            true => IOBuffer::I32(v.iter().map(|&x| x as i32).collect()),
-            false => IOBuffer::I64(v.clone()),
-        },
-    };
-    Attribute::DataArray(model::DataArray {
-        name: a.name.clone(),
-        elem: model::ElementType::Generic(a.components as u32),
-        data,
-    })
-}
-
-fn vtk_cell_type(id: u8) -> model::CellType {
-    use model::CellType as C;
-    match id {
-        10 => C::Tetra,
-        12 => C::Hexahedron,
-        13 => C::Wedge,
-        14 => C::Pyramid,
-        24 => C::QuadraticTetra,
-        25 => C::QuadraticHexahedron,
-        _ => C::QuadraticWedge,
-    }
-}
-
 fn export(path: &Path, vtk: model::Vtk) -> Result<(), Error> {
     let xml = vtk
         .try_into_xml_format(vtkio::xml::Compressor::ZLib, 6)
@@ -257,7 +241,7 @@ fn relabel_int64(text: &mut Vec<u8>, name: &str) {
     }
 }
 
-/// Writes a `.vtu` (base64, zlib).
+/// Writes a `.vtu` (inline base64, zlib blocks, as VTK's own writer does).
 pub(crate) fn write_mesh(mesh: &Mesh, path: &Path) -> Result<Vec<Warning>, Error> {
     let mut warnings = Vec::new();
     if !mesh.verbatim.is_empty() {
@@ -274,33 +258,87 @@ pub(crate) fn write_mesh(mesh: &Mesh, path: &Path) -> Result<Vec<Warning>, Error
         warnings.push(Warning::new("vtu", "unit not recorded (the .vtu writer has no field data)"));
     }
     let (pd, cd) = pack(mesh);
-    let mut conn = Vec::with_capacity(mesh.connectivity.len());
+    let mut conn = Vec::with_capacity(8 * mesh.connectivity.len());
     for (kind, nodes) in mesh.cells() {
-        conn.extend(IDENTITY[..kind.node_count()].iter().map(|&k| nodes[k] as u64));
+        for &k in &IDENTITY[..kind.node_count()] {
+            conn.extend_from_slice(&(nodes[k] as i64).to_le_bytes());
+        }
     }
-    let piece = model::UnstructuredGridPiece {
-        points: IOBuffer::F64(mesh.points.iter().flatten().copied().collect()),
-        cells: model::Cells {
-            cell_verts: VertexNumbers::XML {
-                connectivity: conn,
-                offsets: mesh.offsets[1..].iter().map(|&o| o as u64).collect(),
-            },
-            types: mesh.cell_types.iter().map(|k| vtk_cell_type(k.vtk_id())).collect(),
-        },
-        data: model::Attributes {
-            point: pd.iter().map(to_attr).collect(),
-            cell: cd.iter().map(to_attr).collect(),
-        },
-    };
-    let vtk = model::Vtk {
-        version: model::Version::new_xml(1, 0),
-        title: String::new(),
-        byte_order: ByteOrder::LittleEndian,
-        data: DataSet::UnstructuredGrid { meta: None, pieces: vec![Piece::Inline(Box::new(piece))] },
-        file_path: None,
-    };
-    export(path, vtk)?;
+    let offsets: Vec<u8> = mesh.offsets[1..].iter().flat_map(|&o| (o as i64).to_le_bytes()).collect();
+    let types: Vec<u8> = mesh.cell_types.iter().map(|k| k.vtk_id()).collect();
+    let points: Vec<u8> = mesh.points.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
+    let mut x = String::new();
+    x.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\" compressor=\"vtkZLibDataCompressor\">\n<UnstructuredGrid>\n");
+    x.push_str(&format!(
+        "<Piece NumberOfPoints=\"{}\" NumberOfCells=\"{}\">\n",
+        mesh.n_points(),
+        mesh.n_cells()
+    ));
+    for (tag, arrays) in [("PointData", &pd), ("CellData", &cd)] {
+        x.push_str(&format!("<{tag}>\n"));
+        for a in arrays {
+            let (ty, bytes) = array_bytes(a);
+            encoded_array(&mut x, &a.name, ty, a.components, &bytes);
+        }
+        x.push_str(&format!("</{tag}>\n"));
+    }
+    x.push_str("<Points>\n");
+    encoded_array(&mut x, "Points", "Float64", 3, &points);
+    x.push_str("</Points>\n<Cells>\n");
+    encoded_array(&mut x, "connectivity", "Int64", 1, &conn);
+    encoded_array(&mut x, "offsets", "Int64", 1, &offsets);
+    encoded_array(&mut x, "types", "UInt8", 1, &types);
+    x.push_str("</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
+    write_atomic(path, |w| std::io::Write::write_all(w, x.as_bytes()))?;
     Ok(warnings)
+}
+
+/// Uncompressed block size of the zlib encoding (VTK's default).
+const BLOCK: usize = 1 << 15;
+
+/// VTK type and little-endian bytes of a data array (integers as Int32 when they fit).
+fn array_bytes(a: &DataArray) -> (&'static str, Vec<u8>) {
+    match &a.values {
+        DataValues::F64(v) => ("Float64", v.iter().flat_map(|x| x.to_le_bytes()).collect()),
+        DataValues::I64(v) if v.iter().all(|&x| i32::try_from(x).is_ok()) => {
+            ("Int32", v.iter().flat_map(|&x| (x as i32).to_le_bytes()).collect())
+        }
+        DataValues::I64(v) => ("Int64", v.iter().flat_map(|x| x.to_le_bytes()).collect()),
+    }
+}
+
+/// Appends an inline `format="binary"` DataArray, zlib-compressed as VTK writes it: the
+/// header (block count, block size, last block size, compressed sizes; UInt64) in base64,
+/// then the compressed blocks in base64.
+fn encoded_array(x: &mut String, name: &str, ty: &str, comps: usize, bytes: &[u8]) {
+    use base64::Engine as _;
+    use std::io::Write as _;
+    let b64 = base64::engine::general_purpose::STANDARD;
+    let mut header: Vec<u64> = vec![bytes.len().div_ceil(BLOCK) as u64, BLOCK as u64];
+    header.push(match bytes.len() % BLOCK {
+        0 if !bytes.is_empty() => BLOCK as u64,
+        r => r as u64,
+    });
+    let mut data = Vec::with_capacity(bytes.len() / 2);
+    for block in bytes.chunks(BLOCK) {
+        let before = data.len();
+        let mut z = flate2::write::ZlibEncoder::new(&mut data, flate2::Compression::new(5));
+        // Writing to a Vec cannot fail.
+        let _ = z.write_all(block);
+        let _ = z.finish();
+        header.push((data.len() - before) as u64);
+    }
+    let header: Vec<u8> = header.iter().flat_map(|h| h.to_le_bytes()).collect();
+    let comps = if comps > 1 { format!(" NumberOfComponents=\"{comps}\"") } else { String::new() };
+    x.push_str(&format!("<DataArray type=\"{ty}\" Name=\"{}\"{comps} format=\"binary\">\n", escape(name)));
+    b64.encode_string(&header, x);
+    b64.encode_string(&data, x);
+    x.push_str("\n</DataArray>\n");
+}
+
+/// Escapes a name for an XML attribute.
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 /// Writes a `.vtp` surface (base64, zlib).
