@@ -22,7 +22,7 @@ use child::{FieldKind, RunResult, RunSpec};
 /// Arguments of `cargo xtask bench`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Only the smallest case, every variant, in the running (dev) build: a CI check, not a benchmark.
+    /// Only the smallest case, main variant, in the running (dev) build: a CI check, not a benchmark.
     #[arg(long)]
     smoke: bool,
     /// Cases to run, comma-separated (e3k-p10k, e6k-p50k, e3k-p100k, e30k-p10k, e30k-p100k,
@@ -150,7 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut results = Vec::new();
     for case in selected {
         eprintln!("bench: case {} ({})", case.name, case.purpose);
-        results.push(run_case(case, &exe, &work.join(case.name), cores, args.timeout));
+        results.push(run_case(case, &exe, &work.join(case.name), cores, args.timeout, !args.smoke));
     }
     let mut all = Results {
         date,
@@ -202,7 +202,16 @@ fn select(args: &Args) -> anyhow::Result<Vec<&'static CaseSpec>> {
         .collect()
 }
 
-fn run_case(case: &CaseSpec, exe: &Path, dir: &Path, cores: usize, timeout: u64) -> CaseResult {
+/// Runs every variant of one case; the one-thread and octree baselines only when `baselines`
+/// (the smoke run keeps to the main variant, whose paper-regulariser baseline still runs).
+fn run_case(
+    case: &CaseSpec,
+    exe: &Path,
+    dir: &Path,
+    cores: usize,
+    timeout: u64,
+    baselines: bool,
+) -> CaseResult {
     let mut out = CaseResult {
         name: case.name.into(),
         purpose: case.purpose.into(),
@@ -230,9 +239,11 @@ fn run_case(case: &CaseSpec, exe: &Path, dir: &Path, cores: usize, timeout: u64)
         }
     };
     let mut variants = vec![("all-threads", cores, FieldKind::Exact, true)];
-    if case.baselines {
+    if case.baselines && baselines {
         variants.push(("one-thread", 1, FieldKind::Exact, false));
         variants.push(("octree", cores, FieldKind::Octree, false));
+    } else if !baselines {
+        out.skipped.push("one-thread, octree: not run in a smoke run".into());
     } else {
         out.skipped.push(
             "one-thread, octree: not run for the 1 M-element atlases (time budget; see the 300 k case)"

@@ -174,6 +174,20 @@ impl Problem {
         n
     }
 
+    /// Elements not certified valid, and the min scaled Jacobian, at free-node positions `pos`.
+    fn judge(&self, pos: &[[f64; 3]]) -> (usize, f64) {
+        let mut invalid = 0;
+        let mut min_q = f64::INFINITY;
+        let mut xyz = [[0.0; 3]; MAX_NODES];
+        for (k, rest) in self.rest.iter().enumerate() {
+            let n = self.element_xyz(k, pos, &mut xyz);
+            let s = state_of(rest.kind, &xyz[..n]);
+            invalid += usize::from(!s.valid);
+            min_q = min_q.min(s.quality);
+        }
+        (invalid, min_q)
+    }
+
     /// Switches the Bernstein barrier on for elements whose smallest
     /// normalised coefficient is below [`BETA_ACTIVE`]; returns whether any
     /// was switched on, and the smallest coefficient of the others.
@@ -364,28 +378,16 @@ fn solve_component(
         let mu = (1.0 - sigma) * chi(dmin, eps).0;
         let converged = !activated && dmin > 0.0 && (e_prev - e).abs() <= CONVERGED * e.abs();
         eps = if dmin < mu { 2.0 * (mu * (mu - dmin)).sqrt() } else { 1e-10 };
-        if converged {
+        // The validity phase is done as soon as every element is certified;
+        // raising quality further is the quality phase's job.
+        if converged || (goal == Goal::Validity && dmin > 0.0 && problem.judge(&pos).0 == 0) {
             break;
         }
         e_prev = problem.evaluate(&x, eps, &active, &mut grad, &mut pos, &mut gpos, &mut scratch).0;
     }
     problem.positions(&x, &mut pos);
     // Judge the result on the real validity test.
-    let mut invalid = 0;
-    let mut min_q = f64::INFINITY;
-    let mut xyz = [[0.0; 3]; MAX_NODES];
-    for (k, rest) in problem.rest.iter().enumerate() {
-        let nn = rest.kind.node_count();
-        for (dst, slot) in xyz.iter_mut().zip(&problem.slots[k][..nn]) {
-            *dst = match slot {
-                Ok(i) => pos[*i],
-                Err(p) => *p,
-            };
-        }
-        let s = state_of(rest.kind, &xyz[..nn]);
-        invalid += usize::from(!s.valid);
-        min_q = min_q.min(s.quality);
-    }
+    let (invalid, min_q) = problem.judge(&pos);
     let keep = match goal {
         Goal::Validity => {
             invalid < start_invalid || (invalid == start_invalid && invalid > 0 && min_q > start_min_q)
