@@ -16,8 +16,18 @@ fn shared_data() -> PathBuf {
 }
 
 #[test]
-#[ignore = "known failing (issue 6): not shown to pass; the one finished run left 5 elements invalid after 237 s"]
-fn known_failing_face_atlas_with_five_percent_inverted_becomes_valid() {
+#[ignore = "full suite: needs the shared face atlas"]
+fn untangle_makes_the_face_atlas_with_five_percent_inverted_valid() {
+    face_atlas_becomes_valid(Strategy::Untangle);
+}
+
+#[test]
+#[ignore = "known failing (issue 6): the paper's method leaves 84 of 319 elements invalid"]
+fn known_failing_paper_makes_the_face_atlas_with_five_percent_inverted_valid() {
+    face_atlas_becomes_valid(Strategy::Paper);
+}
+
+fn face_atlas_becomes_valid(strategy: Strategy) {
     let path = shared_data().join("face-atlas/newface.node");
     assert!(path.exists(), "the face atlas is missing: {} (set MESHMATCH_SHARED_DATA)", path.display());
     let atlas = meshmatch_io::read_mesh(&path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
@@ -40,7 +50,7 @@ fn known_failing_face_atlas_with_five_percent_inverted_becomes_valid() {
         100.0 * inverted as f64 / mesh.n_cells() as f64
     );
     assert!(inverted as f64 > 0.04 * mesh.n_cells() as f64);
-    for strategy in [Strategy::Untangle, Strategy::Paper] {
+    {
         let params = Params { strategy, ..Params::default() };
         let t = Instant::now();
         let result = regularize_with_rest(&mesh, Some(&atlas.points), &params);
