@@ -107,9 +107,9 @@ impl DataArray {
 
 /// Text from a file that the model does not interpret, kept to be written back.
 ///
-/// `format` names the format that owns it (for example `"abaqus"`);
-/// `position` is that format's own anchor (for Abaqus, the number of modelled
-/// keyword blocks that came before it in the file).
+/// `format` names the format that owns it and may carry that format's
+/// anchor (Abaqus: `"abaqus:after element NAME"` and the like, the modelled
+/// block it followed); `position` is a numeric anchor for formats that need one.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VerbatimBlock {
     /// Format that owns the text.
