@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use meshmatch_mesh::Mesh;
 use meshmatch_mesh::certify::{CertifyParams, Validity};
 use meshmatch_mesh::quality::mesh_quality;
+use meshmatch_mesh::{Mesh, bounding_box_diagonal};
 use meshmatch_synth::Deformation;
 
 fn meshmatch() -> Command {
@@ -40,18 +40,6 @@ fn truth() -> Deformation {
     let text = std::fs::read_to_string(fixture("case.json")).unwrap();
     let case: serde_json::Value = serde_json::from_str(&text).unwrap();
     serde_json::from_value(case["truth"].clone()).unwrap()
-}
-
-fn bbox_diagonal(points: &[[f64; 3]]) -> f64 {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt()
 }
 
 fn node_rms(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
@@ -92,7 +80,7 @@ fn run_fits_the_femur_and_keeps_the_atlas_topology() {
     assert!((0..flags.values.len()).all(|i| flags.values.get_f64(i) == 1.0));
     // Close to the truth: node-wise RMS error below 1% of the size.
     let expected = truth().apply_all(&atlas.points);
-    let diag = bbox_diagonal(&expected);
+    let diag = bounding_box_diagonal(&expected);
     let err = node_rms(&mesh.points, &expected);
     assert!(err < 0.01 * diag, "node RMS error {err:.3} mm against the truth, limit {:.3} mm", 0.01 * diag);
     // The displacement array is the output minus the atlas.
@@ -151,7 +139,7 @@ fn register_then_apply_reproduces_the_matched_mesh() {
     let atlas = meshmatch_io::read_mesh(&fixture("atlas.vtk")).unwrap();
     let expected = truth().apply_all(&atlas.points);
     let err = node_rms(&a.points, &expected);
-    assert!(err < 0.01 * bbox_diagonal(&expected), "registration node RMS error {err:.3} mm");
+    assert!(err < 0.01 * bounding_box_diagonal(&expected), "registration node RMS error {err:.3} mm");
 }
 
 #[test]

@@ -24,6 +24,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod bounds;
 mod cell;
 pub mod certify;
 mod element;
@@ -36,6 +37,7 @@ pub mod shape;
 mod surface;
 pub mod topology;
 
+pub use bounds::{bounding_box, bounding_box_diagonal};
 pub use cell::{CellType, MAX_NODES};
 pub use error::Error;
 pub use mesh::{DataArray, DataValues, ElementCoords, Mesh, Unit, VerbatimBlock};

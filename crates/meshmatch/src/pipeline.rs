@@ -328,20 +328,8 @@ fn scale_points(points: &mut [[f64; 3]], k: f64) {
     }
 }
 
-fn bbox_diagonal(points: &[[f64; 3]]) -> f64 {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt()
-}
-
 fn check_size(path: &Path, what: &str, points_mm: &[[f64; 3]], unit: Unit, flag: &str) -> Result<(), Error> {
-    let d = bbox_diagonal(points_mm);
+    let d = meshmatch_mesh::bounding_box_diagonal(points_mm);
     let (lo, hi) = SIZE_RANGE_MM;
     if d.is_finite() && (lo..=hi).contains(&d) {
         return Ok(());
@@ -385,7 +373,7 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
             m
         }),
         boundary_nodes: boundary_nodes.len(),
-        size_mm: bbox_diagonal(&atlas.points),
+        size_mm: meshmatch_mesh::bounding_box_diagonal(&atlas.points),
     };
     report.inputs.init = job.init.name().into();
     report.inputs.landmarks = job.landmarks.as_ref().map(|(a, _)| a.len());

@@ -47,14 +47,7 @@ fn weighted_moments(points: &[[f64; 3]], w: &[f64]) -> ([f64; 3], M3) {
 /// bounding-box diagonal, and each occupied cell shares a weight of 1 among its points. A surface
 /// sampled densely in one place and sparsely in another then has moments close to its area's.
 pub(crate) fn density_weights(points: &[[f64; 3]]) -> Vec<f64> {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
+    let (lo, hi) = meshmatch_mesh::bounding_box(points);
     let h = norm(sub(hi, lo)) / 32.0;
     if !(h > 0.0 && h.is_finite()) {
         return vec![1.0; points.len()];

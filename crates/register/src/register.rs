@@ -193,9 +193,9 @@ pub fn register(atlas: &[[f64; 3]], terms: &[MatchTerm<'_>], opts: &Options) -> 
     validate(atlas, terms, opts)?;
     let matched: Vec<[f64; 3]> = terms.iter().flat_map(|t| t.nodes.iter().map(|&i| atlas[i])).collect();
     let (center, _) = crate::align::moments(&matched);
-    let (lo, hi) = bbox(atlas);
+    let (lo, hi) = meshmatch_mesh::bounding_box(atlas);
     let diag = norm(sub(hi, lo)).max(1e-300);
-    let (mlo, mhi) = bbox(&matched);
+    let (mlo, mhi) = meshmatch_mesh::bounding_box(&matched);
     let mdiag = norm(sub(mhi, mlo)).max(1e-12 * diag);
     let mut composite = Composite::identity(center, 0.5 * diag);
     let start = Instant::now();
@@ -381,18 +381,6 @@ fn validate(atlas: &[[f64; 3]], terms: &[MatchTerm<'_>], opts: &Options) -> Resu
         }
         _ => Ok(()),
     }
-}
-
-fn bbox(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    (lo, hi)
 }
 
 /// The octree cube: the atlas bounding box's centre, side 1.1 × its largest extent.

@@ -184,18 +184,6 @@ fn femur_truth(atlas: &meshmatch_mesh::Mesh) -> meshmatch_synth::Deformation {
     ])
 }
 
-fn bbox_diagonal(points: &[[f64; 3]]) -> f64 {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt()
-}
-
 /// The true deformed boundary as a triangle surface (independent of the fit).
 fn true_surface(atlas: &meshmatch_mesh::Mesh, truth: &meshmatch_synth::Deformation) -> SurfaceField {
     let faces = meshmatch_synth::faces_in_node_set(atlas, "surface").unwrap();
@@ -213,7 +201,7 @@ fn true_surface(atlas: &meshmatch_mesh::Mesh, truth: &meshmatch_synth::Deformati
 fn bend_and_bulge_of_a_femur_are_recovered() {
     let atlas = meshmatch_synth::femur(&meshmatch_synth::FemurParams::default());
     let truth = femur_truth(&atlas);
-    let diag = bbox_diagonal(&atlas.points);
+    let diag = meshmatch_mesh::bounding_box_diagonal(&atlas.points);
     let noise = 0.005 * diag;
     let params = meshmatch_synth::PatientParams {
         seed: 11,

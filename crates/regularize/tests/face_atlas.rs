@@ -33,7 +33,7 @@ fn face_atlas_becomes_valid(strategy: Strategy) {
     let atlas = meshmatch_io::read_mesh(&path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
     assert_eq!(atlas.n_cells(), 6342);
     let mut mesh = atlas.clone();
-    let (lo, hi) = support::bounds(&mesh.points);
+    let (lo, hi) = meshmatch_mesh::bounding_box(&mesh.points);
     let size = (0..3).map(|d| hi[d] - lo[d]).fold(0.0, f64::max);
     support::warp(&mut mesh, 0.02 * size, 7);
     let before_kicks = support::count_irregular(&mesh);

@@ -97,7 +97,7 @@ fn femur_default_is_valid_hex8_with_its_sets() {
     on_boundary.dedup();
     assert_eq!(on_boundary, m.node_sets["surface"]);
     // Roughly a femur: 45-50 cm long, head wider than the shaft.
-    let (lo, hi) = bbox(&m.points);
+    let (lo, hi) = meshmatch_mesh::bounding_box(&m.points);
     let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
     assert!(extent[2] > 420.0 && extent[2] < 500.0, "{extent:?}");
     assert!(extent[0] > 60.0 && extent[0] < 130.0, "{extent:?}");
@@ -138,18 +138,6 @@ fn face_default_is_valid_hex8_and_wedge6() {
 
 fn split_cells(m: &Mesh) -> usize {
     m.cell_types.iter().filter(|&&k| k == CellType::Wedge6).count() / 2 / FaceParams::default().layers
-}
-
-fn bbox(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    (lo, hi)
 }
 
 #[test]

@@ -98,7 +98,7 @@ fn triple(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> f64 {
 /// with wavelengths of the block size).
 pub fn warp(mesh: &mut Mesh, amplitude: f64, seed: u64) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (lo, hi) = bounds(&mesh.points);
+    let (lo, hi) = meshmatch_mesh::bounding_box(&mesh.points);
     let size = (0..3).map(|d| hi[d] - lo[d]).fold(0.0, f64::max).max(1e-12);
     let modes: Vec<([f64; 3], [f64; 3], f64)> = (0..3)
         .map(|_| {
@@ -116,19 +116,6 @@ pub fn warp(mesh: &mut Mesh, amplitude: f64, seed: u64) {
             }
         }
     }
-}
-
-/// Axis-aligned bounds of points.
-pub fn bounds(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for d in 0..3 {
-            lo[d] = lo[d].min(p[d]);
-            hi[d] = hi[d].max(p[d]);
-        }
-    }
-    (lo, hi)
 }
 
 /// Whether an element has a corner with non-positive corner determinant.
