@@ -11,22 +11,6 @@ use std::time::Instant;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use meshmatch_field::{DistanceField, Hit, OctreeMap, OctreeParams, PointField, SurfaceField};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-
-/// `n` points within `band` of a sphere of radius `r` about the origin.
-fn shell(n: usize, r: f64, band: f64, seed: u64) -> Vec<[f64; 3]> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..n)
-        .map(|_| {
-            let v: [f64; 3] =
-                [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
-            let l = common::dot(v, v).sqrt().max(1e-9);
-            let rr = r + rng.random_range(-band..=band);
-            v.map(|c| rr * c / l)
-        })
-        .collect()
-}
 
 /// Queries per iteration of the nearest-point group (1 M in the issue; less keeps a loaded machine's run short).
 const QUERIES: usize = 250_000;
@@ -36,9 +20,9 @@ fn pool(threads: usize) -> rayon::ThreadPool {
 }
 
 fn nearest_point(c: &mut Criterion) {
-    let points = shell(100_000, 50.0, 1.0, 1);
+    let points = common::shell(100_000, 50.0, 1.0, 1);
     // Registration queries: atlas points within a few mm of the patient surface.
-    let queries = shell(QUERIES, 50.0, 2.0, 2);
+    let queries = common::shell(QUERIES, 50.0, 2.0, 2);
     let tree = ImmutableKdTree::<f64, 3>::new_from_slice(&points).unwrap();
     let field = PointField::new(points.clone()).unwrap();
     let mut out = vec![Hit::default(); queries.len()];
@@ -85,7 +69,7 @@ fn surfaces(c: &mut Criterion) {
         t0.elapsed().as_secs_f64(),
         exact.memory_bytes() as f64 / 1e6
     );
-    let queries = shell(100_000, 50.0, 5.0, 3);
+    let queries = common::shell(100_000, 50.0, 5.0, 3);
     let mut out = vec![Hit::default(); queries.len()];
     let params = OctreeParams { eps: 0.05, padding: 10.0, ..OctreeParams::default() };
     let p2 = pool(2);

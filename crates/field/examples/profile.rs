@@ -8,21 +8,6 @@ mod common;
 use std::time::Instant;
 
 use meshmatch_field::{DistanceField, Hit, OctreeMap, OctreeParams, SurfaceField};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-
-fn shell(n: usize, r: f64, band: f64, seed: u64) -> Vec<[f64; 3]> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..n)
-        .map(|_| {
-            let v: [f64; 3] =
-                [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
-            let l = common::dot(v, v).sqrt().max(1e-9);
-            let rr = r + rng.random_range(-band..=band);
-            v.map(|c| rr * c / l)
-        })
-        .collect()
-}
 
 /// CPU time of this thread in seconds (Linux schedstat).
 fn thread_cpu() -> f64 {
@@ -72,7 +57,7 @@ fn main() {
         exact.memory_bytes() as f64 / 1e6
     );
     let n_queries = std::env::var("QUERIES").ok().and_then(|q| q.parse().ok()).unwrap_or(100_000);
-    let queries = shell(n_queries, 50.0, 5.0, 3);
+    let queries = common::shell(n_queries, 50.0, 5.0, 3);
     if what != "octree" {
         let c0 = thread_cpu();
         let sum: f64 = queries.iter().map(|q| exact.query(*q).distance).sum();

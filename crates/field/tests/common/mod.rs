@@ -123,3 +123,18 @@ pub fn blob(c: [f64; 3], r: f64, a: f64, n_theta: usize, n_phi: usize) -> Surfac
     }
     s
 }
+
+/// `n` points within `band` of a sphere of radius `r` about the origin.
+pub fn shell(n: usize, r: f64, band: f64, seed: u64) -> Vec<[f64; 3]> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let v: [f64; 3] =
+                [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+            let l = dot(v, v).sqrt().max(1e-9);
+            let rr = r + rng.random_range(-band..=band);
+            v.map(|c| rr * c / l)
+        })
+        .collect()
+}
