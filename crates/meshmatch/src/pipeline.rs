@@ -493,11 +493,10 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
     let t = Instant::now();
     progress.begin("regularize");
     let params = job.settings.regularization.params()?;
-    let mut matched = atlas.clone();
-    matched.points = matched_points.clone();
-    let mut failed = Vec::new();
-    let points = if job.settings.regularization.enabled {
-        let (points, reg_report, f) =
+    let (points, failed) = if job.settings.regularization.enabled {
+        let mut matched = atlas.clone();
+        matched.points = matched_points.clone();
+        let (points, reg_report, failed) =
             match meshmatch_regularize::regularize_with_rest(&matched, Some(&atlas.points), &params) {
                 Ok(r) => (r.points, r.report, Vec::new()),
                 Err(meshmatch_regularize::Error::NotValid { elements, partial, .. }) => {
@@ -508,7 +507,6 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
                 }
                 Err(e) => return Err(Error::Regularize(e)),
             };
-        failed = f;
         report.regularization = Some(RegularizationStats {
             strategy: reg_report.strategy.name().into(),
             irregular_before: reg_report.irregular_before,
@@ -533,10 +531,10 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
                 reg_report.invalid_after
             ),
         );
-        points
+        (points, failed)
     } else {
         progress.end("regularize", "skipped");
-        matched_points.clone()
+        (matched_points.clone(), Vec::new())
     };
     report.timings.insert("regularize".into(), t.elapsed().as_secs_f64());
 
