@@ -6,7 +6,7 @@
 //! same diagnostics.
 
 use crate::Global;
-use crate::commands::run::{self, Bars, summary, write_plots};
+use crate::commands::run::{self, summary};
 
 /// Arguments of `meshmatch register`: those of `meshmatch run`.
 pub type Args = run::Args;
@@ -16,12 +16,7 @@ pub fn run(args: Args, global: &Global) -> anyhow::Result<()> {
     let mut opts = args.options()?;
     opts.settings.regularization.enabled = false;
     opts.allow_invalid = true;
-    let mut bars = Bars::new(global.quiet);
-    let outcome = meshmatch::run(&opts, &mut bars)?;
-    bars.clear();
-    if let Some(dir) = &args.plots {
-        write_plots(&outcome, dir)?;
-    }
+    let outcome = run::execute(&opts, args.plots.as_deref(), global.quiet)?;
     if !global.quiet {
         for s in &outcome.report.registration {
             eprintln!(

@@ -139,15 +139,20 @@ impl Args {
     }
 }
 
-/// Runs `meshmatch run`.
-pub fn run(args: Args, global: &Global) -> anyhow::Result<()> {
-    let opts = args.options()?;
-    let mut bars = Bars::new(global.quiet);
-    let outcome = meshmatch::run(&opts, &mut bars)?;
+/// Runs the pipeline on `opts` with progress bars, and writes the plots into `plots` if given.
+pub(crate) fn execute(opts: &Options, plots: Option<&Path>, quiet: bool) -> anyhow::Result<Outcome> {
+    let mut bars = Bars::new(quiet);
+    let outcome = meshmatch::run(opts, &mut bars)?;
     bars.clear();
-    if let Some(dir) = &args.plots {
+    if let Some(dir) = plots {
         write_plots(&outcome, dir)?;
     }
+    Ok(outcome)
+}
+
+/// Runs `meshmatch run`.
+pub fn run(args: Args, global: &Global) -> anyhow::Result<()> {
+    let outcome = execute(&args.options()?, args.plots.as_deref(), global.quiet)?;
     if !global.quiet {
         eprint!("{}", summary(&outcome));
     }
