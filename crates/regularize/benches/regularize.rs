@@ -1,6 +1,10 @@
-//! Regularisation speed: a face-size mixed block with 5% irregular elements
-//! (untangle against paper), and a 1M-element hex block with 1% irregular
-//! elements against the same block with none (the whole-mesh scans alone).
+//! Regularisation speed against baselines measured in the same run:
+//! - a face-size mixed block (6,912 elements, 5% irregular): untangle, paper,
+//!   and the same block undamaged (the whole-mesh certification scan alone);
+//! - a 1M-element hex block with 1% irregular elements against the same
+//!   block undamaged;
+//! - 100k and 1M hex blocks with the same 2,000 irregular elements: the cost
+//!   follows the damage, not the mesh.
 
 #[path = "../tests/support/mod.rs"]
 mod support;
@@ -10,23 +14,14 @@ use meshmatch_mesh::Mesh;
 use meshmatch_regularize::{Params, Strategy, regularize};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use support::{Fill, block, corner_irregular, invert, warp};
-
-fn face_size() -> Mesh {
-    // 24 x 24 x 10 cubes with wedge columns: 6,912 elements, about the face atlas.
-    let mut mesh = block(Fill::Mixed, [24, 24, 10], 1.0);
-    warp(&mut mesh, 1.0, 3);
-    invert(&mut mesh, 0.05, true, 5);
-    mesh
-}
+use support::{Fill, block, corner_irregular, warp};
 
 /// Kicks interior lattice nodes of an `n³` hex block (no two within one
-/// cube of each other) until `fraction` of the elements are irregular.
-fn kick_block(mesh: &mut Mesh, n: usize, fraction: f64, seed: u64) -> usize {
+/// cube of each other) until `target` elements are irregular.
+fn kick_block(mesh: &mut Mesh, n: usize, target: usize, seed: u64) -> usize {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let id = |i: usize, j: usize, k: usize| (k * (n + 1) + j) * (n + 1) + i;
     let cell = |i: usize, j: usize, k: usize| (k * n + j) * n + i;
-    let target = (fraction * mesh.n_cells() as f64) as usize;
     let mut kicked = vec![false; mesh.n_points()];
     let mut count = 0;
     while count < target {
@@ -56,9 +51,13 @@ fn kick_block(mesh: &mut Mesh, n: usize, fraction: f64, seed: u64) -> usize {
 }
 
 fn bench_face_size(c: &mut Criterion) {
-    let mesh = face_size();
+    let mesh = support::face_size_case();
+    let mut clean = block(Fill::Mixed, [24, 24, 10], 1.0);
+    warp(&mut clean, 1.0, 3);
     let mut group = c.benchmark_group("face_size_5pct");
     group.sample_size(10);
+    let params = Params::default();
+    group.bench_function("clean_scan_only", |b| b.iter(|| regularize(&clean, &params).map(|o| o.report)));
     for strategy in [Strategy::Untangle, Strategy::Paper] {
         let params = Params { strategy, ..Params::default() };
         group.bench_function(strategy.name(), |b| b.iter(|| regularize(&mesh, &params).map(|o| o.report)));
@@ -70,7 +69,7 @@ fn bench_million(c: &mut Criterion) {
     let n = 100;
     let clean = block(Fill::Hex, [n, n, n], 1.0);
     let mut damaged = clean.clone();
-    let irregular = kick_block(&mut damaged, n, 0.01, 9);
+    let irregular = kick_block(&mut damaged, n, n * n * n / 100, 9);
     eprintln!("hex block: {} elements, {} irregular", damaged.n_cells(), irregular);
     let params = Params::default();
     let mut group = c.benchmark_group("hex_1m");
@@ -80,5 +79,20 @@ fn bench_million(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_face_size, bench_million);
+fn bench_scaling(c: &mut Criterion) {
+    let params = Params::default();
+    let mut group = c.benchmark_group("same_damage_2000");
+    group.sample_size(10);
+    for n in [46, 100] {
+        let mut mesh = block(Fill::Hex, [n, n, n], 1.0);
+        let irregular = kick_block(&mut mesh, n, 2000, 13);
+        eprintln!("hex block: {} elements, {} irregular", mesh.n_cells(), irregular);
+        group.bench_function(format!("hex_{}k", mesh.n_cells() / 1000), |b| {
+            b.iter(|| regularize(&mesh, &params).map(|o| o.report))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_face_size, bench_million, bench_scaling);
 criterion_main!(benches);

@@ -9,10 +9,10 @@
 //! normalised by the rest element's mean coefficient to `β`, adds
 //! `μ (β² + 1) / χ(β, ε)`. See docs/regularization.md.
 
-use meshmatch_mesh::{CellType, MAX_NODES};
+use meshmatch_mesh::CellType;
 
+use crate::bernstein;
 use crate::corner_tets::{Mat3, corner_tets, cross, det, edge_matrix, inverse, mean_edge, mul};
-use crate::validity;
 
 /// Weight of the volume term of a corner tet.
 const LAMBDA: f64 = 0.5;
@@ -25,7 +25,7 @@ pub(crate) struct RestElement {
     /// Kind of the element.
     pub kind: CellType,
     /// Inverse rest edge matrix of each corner tet (scaled to the current size).
-    pub tet_inv: Vec<Mat3>,
+    pub tet_inv: [Mat3; 8],
     /// 1 / (mean rest Bernstein coefficient), scaled to the current size.
     pub bern_scale: f64,
 }
@@ -42,8 +42,8 @@ impl RestElement {
             return None;
         }
         let s = l_cur / l_rest;
-        let mut tet_inv = Vec::with_capacity(tets.len());
-        for t in tets {
+        let mut tet_inv = [[[0.0; 3]; 3]; 8];
+        for (inv, t) in tet_inv.iter_mut().zip(tets) {
             let mut r = edge_matrix(rest, t);
             if det(&r) <= 0.0 {
                 return None;
@@ -53,11 +53,12 @@ impl RestElement {
                     *v *= s;
                 }
             }
-            tet_inv.push(inverse(&r)?);
+            *inv = inverse(&r)?;
         }
-        let mut coeffs = Vec::new();
-        validity::bernstein_coefficients(kind, rest, &mut coeffs);
-        let mean = coeffs.iter().sum::<f64>() / coeffs.len().max(1) as f64;
+        let mut b = [0.0; bernstein::MAX_POINTS];
+        let m = bernstein::coefficients(kind, rest, &mut b);
+        let coeffs = &b[..m];
+        let mean = coeffs.iter().sum::<f64>() / m.max(1) as f64;
         if coeffs.iter().any(|&c| c <= 0.0) || mean <= 0.0 {
             return None;
         }
@@ -73,17 +74,22 @@ pub(crate) fn chi(d: f64, eps: f64) -> (f64, f64) {
     (c, dc)
 }
 
-/// Scratch buffers of the energy.
-#[derive(Default)]
-pub(crate) struct Scratch {
-    coeffs: Vec<f64>,
-    grads: Vec<[[f64; 3]; MAX_NODES]>,
+/// Smallest normalised Bernstein coefficient of an element.
+pub(crate) fn min_bernstein(rest: &RestElement, xyz: &[[f64; 3]]) -> f64 {
+    let mut b = [0.0; bernstein::MAX_POINTS];
+    let n = bernstein::coefficients(rest.kind, xyz, &mut b);
+    b[..n].iter().fold(f64::INFINITY, |m, &c| m.min(c * rest.bern_scale))
 }
 
-/// Smallest normalised Bernstein coefficient of an element.
-pub(crate) fn min_bernstein(rest: &RestElement, xyz: &[[f64; 3]], scratch: &mut Scratch) -> f64 {
-    validity::bernstein_coefficients(rest.kind, xyz, &mut scratch.coeffs);
-    scratch.coeffs.iter().fold(f64::INFINITY, |m, &c| m.min(c * rest.bern_scale))
+/// The min normalised det over the corner tets, and over the Bernstein
+/// coefficients when `bernstein` is set.
+pub(crate) fn min_det(rest: &RestElement, xyz: &[[f64; 3]], bernstein: bool) -> f64 {
+    let tets = corner_tets(rest.kind).expect("rest elements exist only for linear kinds");
+    let mut m = f64::INFINITY;
+    for (t, rinv) in tets.iter().zip(&rest.tet_inv) {
+        m = m.min(det(&mul(&edge_matrix(xyz, t), rinv)));
+    }
+    if bernstein { m.min(min_bernstein(rest, xyz)) } else { m }
 }
 
 /// Energy of one element, adding its gradient to `grad` (per node); the
@@ -97,7 +103,6 @@ pub(crate) fn element_energy(
     eps: f64,
     bernstein: bool,
     grad: &mut [[f64; 3]],
-    scratch: &mut Scratch,
 ) -> (f64, f64) {
     let tets = corner_tets(rest.kind).expect("rest elements exist only for linear kinds");
     let wt = 1.0 / tets.len() as f64;
@@ -109,7 +114,8 @@ pub(crate) fn element_energy(
         let d = det(&j);
         dmin = dmin.min(d);
         let (c, dc) = chi(d, eps);
-        let c23 = c.powf(2.0 / 3.0);
+        let c13 = c.cbrt();
+        let c23 = c13 * c13;
         let tr = j.iter().map(|col| col[0] * col[0] + col[1] * col[1] + col[2] * col[2]).sum::<f64>();
         let f = tr / c23;
         let g = (d * d + 1.0) / c;
@@ -144,22 +150,21 @@ pub(crate) fn element_energy(
         }
     }
     if bernstein {
-        let n = rest.kind.node_count();
-        validity::bernstein_gradients(rest.kind, xyz, &mut scratch.coeffs, &mut scratch.grads);
-        let wb = MU / scratch.coeffs.len().max(1) as f64;
-        for (c, gc) in scratch.coeffs.iter().zip(&scratch.grads) {
-            let b = c * rest.bern_scale;
-            dmin = dmin.min(b);
-            let (x, dx) = chi(b, eps);
-            let g = (b * b + 1.0) / x;
-            energy += wb * g;
-            let de = wb * (2.0 * b - g * dx) / x * rest.bern_scale;
-            for (node, gn) in gc.iter().enumerate().take(n) {
-                for r in 0..3 {
-                    grad[node][r] += de * gn[r];
-                }
-            }
-        }
+        let wb = MU / bernstein::coefficient_count(rest.kind) as f64;
+        let scale = rest.bern_scale;
+        let (e, bmin) = bernstein::accumulate(
+            rest.kind,
+            xyz,
+            |c| {
+                let b = c * scale;
+                let (x, dx) = chi(b, eps);
+                let g = (b * b + 1.0) / x;
+                (wb * g, wb * (2.0 * b - g * dx) / x * scale)
+            },
+            grad,
+        );
+        energy += e;
+        dmin = dmin.min(bmin * scale);
     }
     (energy, dmin)
 }
@@ -187,10 +192,9 @@ mod tests {
             let mut x = perturbed(kind);
             // Fold one node through its neighbours so that some dets are negative.
             x[0][2] += 0.9;
-            let mut s = Scratch::default();
             for eps in [1e-1, 1e-3] {
                 let mut g = vec![[0.0; 3]; x.len()];
-                let (e0, _) = element_energy(&rest, &x, eps, true, &mut g, &mut s);
+                let (e0, _) = element_energy(&rest, &x, eps, true, &mut g);
                 for n in 0..x.len() {
                     for r in 0..3 {
                         let h = 1e-6;
@@ -199,8 +203,8 @@ mod tests {
                         let mut xm = x.clone();
                         xm[n][r] -= h;
                         let mut dummy = vec![[0.0; 3]; x.len()];
-                        let (ep, _) = element_energy(&rest, &xp, eps, true, &mut dummy, &mut s);
-                        let (em, _) = element_energy(&rest, &xm, eps, true, &mut dummy, &mut s);
+                        let (ep, _) = element_energy(&rest, &xp, eps, true, &mut dummy);
+                        let (em, _) = element_energy(&rest, &xm, eps, true, &mut dummy);
                         let fd = (ep - em) / (2.0 * h);
                         let tol = 1e-5 * (1.0 + fd.abs().max(e0.abs()));
                         assert!(
@@ -219,8 +223,7 @@ mod tests {
         for kind in [CellType::Tet4, CellType::Wedge6, CellType::Hex8] {
             let rest = RestElement::new(kind, ideal_shape(kind), ideal_shape(kind)).unwrap();
             let mut g = vec![[0.0; 3]; kind.node_count()];
-            let (_, dmin) =
-                element_energy(&rest, ideal_shape(kind), 1e-10, true, &mut g, &mut Scratch::default());
+            let (_, dmin) = element_energy(&rest, ideal_shape(kind), 1e-10, true, &mut g);
             assert!((dmin - 1.0).abs() < 1e-9, "{kind}: {dmin}");
         }
     }

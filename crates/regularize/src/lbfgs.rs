@@ -36,24 +36,40 @@ impl Default for LbfgsParams {
 pub(crate) struct LbfgsInfo {
     /// Iterations taken.
     pub iterations: usize,
+    /// The caller's stop test ended the run.
+    pub stopped: bool,
 }
 
 /// Minimises `f` from `x` in place; `f(x, grad)` returns the value and fills `grad`.
+#[cfg(test)]
 pub(crate) fn minimize(
     x: &mut [f64],
     params: &LbfgsParams,
+    f: impl FnMut(&[f64], &mut [f64]) -> f64,
+) -> LbfgsInfo {
+    minimize_until(x, params, f, || false)
+}
+
+/// As [`minimize`], but `stop()` is asked after each accepted step (whose
+/// point was the last one `f` evaluated) and ends the run when it says so.
+pub(crate) fn minimize_until(
+    x: &mut [f64],
+    params: &LbfgsParams,
     mut f: impl FnMut(&[f64], &mut [f64]) -> f64,
+    mut stop: impl FnMut() -> bool,
 ) -> LbfgsInfo {
     let n = x.len();
     let mut g = vec![0.0; n];
     let mut value = f(x, &mut g);
     if n == 0 || !value.is_finite() {
-        return LbfgsInfo { iterations: 0 };
+        return LbfgsInfo { iterations: 0, stopped: false };
     }
     let m = params.memory.max(1);
-    let mut s_hist: Vec<Vec<f64>> = Vec::with_capacity(m);
-    let mut y_hist: Vec<Vec<f64>> = Vec::with_capacity(m);
-    let mut rho: Vec<f64> = Vec::with_capacity(m);
+    // Ring buffers of the correction pairs: slot (head + i) % m is the i-th oldest.
+    let mut s_hist = vec![0.0; m * n];
+    let mut y_hist = vec![0.0; m * n];
+    let mut rho = vec![0.0; m];
+    let (mut head, mut len) = (0usize, 0usize);
     let mut alpha = vec![0.0; m];
     let mut d = vec![0.0; n];
     let mut x_new = vec![0.0; n];
@@ -66,26 +82,25 @@ pub(crate) fn minimize(
         iterations += 1;
         // Two-loop recursion: d = -H g.
         d.copy_from_slice(&g);
-        let k = s_hist.len();
-        for i in (0..k).rev() {
-            alpha[i] = rho[i] * dot(&s_hist[i], &d);
-            axpy(-alpha[i], &y_hist[i], &mut d);
+        let slot = |i: usize| ((head + i) % m) * n..((head + i) % m) * n + n;
+        for i in (0..len).rev() {
+            alpha[i] = rho[(head + i) % m] * dot(&s_hist[slot(i)], &d);
+            axpy(-alpha[i], &y_hist[slot(i)], &mut d);
         }
-        if k > 0 {
-            let gamma = dot(&s_hist[k - 1], &y_hist[k - 1]) / dot(&y_hist[k - 1], &y_hist[k - 1]);
+        if len > 0 {
+            let (sl, yl) = (&s_hist[slot(len - 1)], &y_hist[slot(len - 1)]);
+            let gamma = dot(sl, yl) / dot(yl, yl);
             d.iter_mut().for_each(|v| *v *= gamma);
         }
-        for i in 0..k {
-            let beta = rho[i] * dot(&y_hist[i], &d);
-            axpy(alpha[i] - beta, &s_hist[i], &mut d);
+        for i in 0..len {
+            let beta = rho[(head + i) % m] * dot(&y_hist[slot(i)], &d);
+            axpy(alpha[i] - beta, &s_hist[slot(i)], &mut d);
         }
         d.iter_mut().for_each(|v| *v = -*v);
         let mut slope = dot(&g, &d);
         if slope >= 0.0 || !slope.is_finite() {
             // Not a descent direction: restart from steepest descent.
-            s_hist.clear();
-            y_hist.clear();
-            rho.clear();
+            len = 0;
             d.iter_mut().zip(&g).for_each(|(v, gi)| *v = -gi);
             slope = dot(&g, &d);
         }
@@ -103,26 +118,36 @@ pub(crate) fn minimize(
             if v.is_finite() && v <= value + 1e-4 * step * slope {
                 accepted = true;
                 let decrease = value - v;
-                // Update the history.
-                let s: Vec<f64> = x_new.iter().zip(x.iter()).map(|(a, b)| a - b).collect();
-                let y: Vec<f64> = g_new.iter().zip(g.iter()).map(|(a, b)| a - b).collect();
-                let sy = dot(&s, &y);
-                if sy > 1e-12 * dot(&y, &y).max(f64::MIN_POSITIVE) {
-                    if s_hist.len() == m {
-                        s_hist.remove(0);
-                        y_hist.remove(0);
-                        rho.remove(0);
+                // Update the history (overwrite the oldest pair when full).
+                let (mut sy, mut yy) = (0.0, 0.0);
+                for i in 0..n {
+                    let (si, yi) = (x_new[i] - x[i], g_new[i] - g[i]);
+                    sy += si * yi;
+                    yy += yi * yi;
+                }
+                if sy > 1e-12 * yy.max(f64::MIN_POSITIVE) {
+                    let k = if len == m {
+                        head = (head + 1) % m;
+                        (head + m - 1) % m
+                    } else {
+                        len += 1;
+                        (head + len - 1) % m
+                    };
+                    for i in 0..n {
+                        s_hist[k * n + i] = x_new[i] - x[i];
+                        y_hist[k * n + i] = g_new[i] - g[i];
                     }
-                    s_hist.push(s);
-                    y_hist.push(y);
-                    rho.push(1.0 / sy);
+                    rho[k] = 1.0 / sy;
                 }
                 x.copy_from_slice(&x_new);
                 g.copy_from_slice(&g_new);
                 let old = value;
                 value = v;
+                if stop() {
+                    return LbfgsInfo { iterations, stopped: true };
+                }
                 if decrease <= params.value_tolerance * old.abs().max(1e-300) {
-                    return LbfgsInfo { iterations };
+                    return LbfgsInfo { iterations, stopped: false };
                 }
                 break;
             }
@@ -132,7 +157,7 @@ pub(crate) fn minimize(
             break;
         }
     }
-    LbfgsInfo { iterations }
+    LbfgsInfo { iterations, stopped: false }
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {

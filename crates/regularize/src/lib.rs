@@ -37,9 +37,11 @@
 //! ```
 #![warn(missing_docs)]
 
+mod bernstein;
 mod corner_tets;
 mod energy;
 mod error;
+mod fast_hash;
 mod lbfgs;
 mod paper;
 mod params;

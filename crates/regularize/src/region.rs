@@ -1,6 +1,8 @@
 //! The region around bad elements: rings, free nodes, boundary tests and
 //! independent components.
 
+use crate::fast_hash::{IndexMap as HashMap, IndexSet as HashSet};
+
 use meshmatch_mesh::Mesh;
 
 /// Node-to-element adjacency in compressed rows.
@@ -37,13 +39,20 @@ impl Adjacency {
     }
 }
 
-/// The seeds plus `rings` layers of node-sharing neighbours, sorted.
-pub(crate) fn grow(mesh: &Mesh, adj: &Adjacency, seeds: &[usize], rings: usize) -> Vec<usize> {
-    let mut mark = vec![false; mesh.n_cells()];
+/// The seeds plus `rings` layers of node-sharing neighbours, sorted; elements
+/// for which `exclude` holds (and that are not seeds) are left out and not
+/// grown through. Costs what the region holds, not the mesh.
+pub(crate) fn grow(
+    mesh: &Mesh,
+    adj: &Adjacency,
+    seeds: &[usize],
+    rings: usize,
+    exclude: impl Fn(usize) -> bool,
+) -> Vec<usize> {
+    let mut mark: HashSet<usize> = HashSet::with_capacity_and_hasher(seeds.len() * 8, Default::default());
     let mut out: Vec<usize> = Vec::new();
     for &e in seeds {
-        if !mark[e] {
-            mark[e] = true;
+        if mark.insert(e) {
             out.push(e);
         }
     }
@@ -53,8 +62,7 @@ pub(crate) fn grow(mesh: &Mesh, adj: &Adjacency, seeds: &[usize], rings: usize) 
         for &e in &front {
             for &n in mesh.cell(e) {
                 for &f in adj.of(n) {
-                    if !mark[f] {
-                        mark[f] = true;
+                    if mark.insert(f) && !exclude(f) {
                         next.push(f);
                     }
                 }
@@ -67,24 +75,90 @@ pub(crate) fn grow(mesh: &Mesh, adj: &Adjacency, seeds: &[usize], rings: usize) 
     out
 }
 
+/// Groups elements into clusters connected through shared nodes (each
+/// cluster sorted, clusters in order of their smallest element).
+pub(crate) fn clusters(mesh: &Mesh, adj: &Adjacency, elements: &[usize]) -> Vec<Vec<usize>> {
+    let mut sorted = elements.to_vec();
+    sorted.sort_unstable();
+    sorted.dedup();
+    let member: HashSet<usize> = sorted.iter().copied().collect();
+    let mut seen: HashSet<usize> = HashSet::with_capacity_and_hasher(sorted.len(), Default::default());
+    let mut out = Vec::new();
+    for &start in &sorted {
+        if !seen.insert(start) {
+            continue;
+        }
+        let mut cluster = vec![start];
+        let mut i = 0;
+        while i < cluster.len() {
+            let e = cluster[i];
+            i += 1;
+            for &n in mesh.cell(e) {
+                for &f in adj.of(n) {
+                    if member.contains(&f) && seen.insert(f) {
+                        cluster.push(f);
+                    }
+                }
+            }
+        }
+        cluster.sort_unstable();
+        out.push(cluster);
+    }
+    out
+}
+
+/// Greedy colouring of regions: regions of one colour share no element.
+/// Returns the colour of each region (first come, smallest colour).
+pub(crate) fn colour(regions: &[Vec<usize>]) -> Vec<usize> {
+    let mut owners: HashMap<usize, Vec<usize>> = HashMap::default();
+    let mut colours = Vec::with_capacity(regions.len());
+    for (i, r) in regions.iter().enumerate() {
+        let mut used: Vec<usize> = Vec::new();
+        for e in r {
+            if let Some(list) = owners.get(e) {
+                used.extend(list.iter().map(|&j| colours[j]));
+            }
+        }
+        used.sort_unstable();
+        used.dedup();
+        let c = (0..).find(|c| used.binary_search(c).is_err()).expect("a free colour exists");
+        colours.push(c);
+        for &e in r {
+            owners.entry(e).or_default().push(i);
+        }
+    }
+    colours
+}
+
 /// Whether `node` lies on a face that only one element has.
 pub(crate) fn is_boundary_node(mesh: &Mesh, adj: &Adjacency, node: usize) -> bool {
+    // Every face through the node, as its sorted node list: the node is
+    // interior exactly when each face appears twice.
+    let mut faces: Vec<[usize; 4]> = Vec::with_capacity(32);
     for &e in adj.of(node) {
         let nodes = mesh.cell(e);
         for face in mesh.cell_type(e).faces() {
-            if !face.iter().any(|&l| nodes[l] == node) {
-                continue;
-            }
-            let shared = adj.of(node).iter().any(|&f| {
-                f != e && {
-                    let other = mesh.cell(f);
-                    face.iter().all(|&l| other.contains(&nodes[l]))
+            if face.iter().any(|&l| nodes[l] == node) {
+                let mut key = [usize::MAX; 4];
+                for (k, &l) in key.iter_mut().zip(face.iter()) {
+                    *k = nodes[l];
                 }
-            });
-            if !shared {
-                return true;
+                key.sort_unstable();
+                faces.push(key);
             }
         }
+    }
+    faces.sort_unstable();
+    let mut i = 0;
+    while i < faces.len() {
+        let mut j = i + 1;
+        while j < faces.len() && faces[j] == faces[i] {
+            j += 1;
+        }
+        if j - i == 1 {
+            return true;
+        }
+        i = j;
     }
     false
 }
@@ -109,24 +183,20 @@ pub(crate) fn components(
     region: &[usize],
     pinned: impl Fn(usize) -> bool,
 ) -> Vec<Component> {
-    let mut in_region = vec![false; mesh.n_cells()];
-    for &e in region {
-        in_region[e] = true;
-    }
+    let in_region: HashSet<usize> = region.iter().copied().collect();
     // Free nodes, in first-seen order (deterministic), then sorted.
-    let mut seen = std::collections::HashSet::new();
+    let mut seen = HashSet::default();
     let mut free = Vec::new();
     for &e in region {
         for &n in mesh.cell(e) {
-            if seen.insert(n) && !pinned(n) && adj.of(n).iter().all(|&f| in_region[f]) {
+            if seen.insert(n) && !pinned(n) && adj.of(n).iter().all(|f| in_region.contains(f)) {
                 free.push(n);
             }
         }
     }
     free.sort_unstable();
     // Union-find over the free nodes, joined through shared elements.
-    let index: std::collections::HashMap<usize, usize> =
-        free.iter().enumerate().map(|(i, &n)| (n, i)).collect();
+    let index: HashMap<usize, usize> = free.iter().enumerate().map(|(i, &n)| (n, i)).collect();
     let mut parent: Vec<usize> = (0..free.len()).collect();
     fn find(p: &mut [usize], mut i: usize) -> usize {
         while p[i] != i {
@@ -151,7 +221,7 @@ pub(crate) fn components(
             }
         }
     }
-    let mut root_to_comp: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();
+    let mut root_to_comp: HashMap<usize, usize> = HashMap::default();
     let mut comps: Vec<Component> = Vec::new();
     for (i, &node) in free.iter().enumerate() {
         let r = find(&mut parent, i);

@@ -2,6 +2,8 @@
 //! and the final report.
 
 use meshmatch_mesh::{CellType, MAX_NODES, Mesh};
+use std::sync::atomic::{AtomicU8, Ordering};
+
 use rayon::prelude::*;
 
 use crate::corner_tets::{mean_edge, norm, sub};
@@ -51,6 +53,8 @@ pub(crate) struct Setup<'a> {
     pub radius: f64,
     /// States of every element at the input positions.
     pub before: Vec<ElementState>,
+    /// Per node: 0 not yet known, 1 interior, 2 on the boundary (filled on demand).
+    boundary: Vec<AtomicU8>,
 }
 
 impl<'a> Setup<'a> {
@@ -93,14 +97,26 @@ impl<'a> Setup<'a> {
         };
         let all: Vec<usize> = (0..mesh.n_cells()).collect();
         let before = states(mesh, &mesh.points, &all);
-        Ok(Setup { mesh, adj: Adjacency::new(mesh), surface_mask, radius, before })
+        let boundary = if surface_mask.is_none() {
+            (0..mesh.n_points()).map(|_| AtomicU8::new(0)).collect()
+        } else {
+            Vec::new()
+        };
+        Ok(Setup { mesh, adj: Adjacency::new(mesh), surface_mask, radius, before, boundary })
     }
 
     /// Whether `node` is a surface node.
     pub(crate) fn is_surface(&self, node: usize) -> bool {
         match &self.surface_mask {
             Some(m) => m[node],
-            None => is_boundary_node(self.mesh, &self.adj, node),
+            None => match self.boundary[node].load(Ordering::Relaxed) {
+                0 => {
+                    let on = is_boundary_node(self.mesh, &self.adj, node);
+                    self.boundary[node].store(if on { 2 } else { 1 }, Ordering::Relaxed);
+                    on
+                }
+                v => v == 2,
+            },
         }
     }
 

@@ -1,16 +1,17 @@
 //! The default strategy: foldover-free energy over the region near bad
 //! elements, minimised by L-BFGS with decreasing ε, then a quality pass.
 
-use std::collections::HashMap;
+use crate::fast_hash::{IndexMap as HashMap, IndexSet as HashSet};
+use std::cell::Cell;
 
 use meshmatch_mesh::MAX_NODES;
 use rayon::prelude::*;
 
 use crate::corner_tets::{ideal_shape, mean_edge};
-use crate::energy::{RestElement, Scratch, chi, element_energy, min_bernstein};
-use crate::lbfgs::{LbfgsParams, minimize};
-use crate::region::{Component, components, grow};
-use crate::setup::{Setup, element_state, state_of};
+use crate::energy::{RestElement, chi, element_energy, min_bernstein, min_det};
+use crate::lbfgs::{LbfgsParams, minimize_until};
+use crate::region::{Component, clusters, colour, components, grow};
+use crate::setup::{ElementState, Setup, state_of, states};
 use crate::{Error, Params, Regularized, Strategy};
 
 /// Largest number of ε rounds per solve.
@@ -21,6 +22,8 @@ const MAX_ATTEMPTS: usize = 4;
 const QUALITY_PASSES: usize = 3;
 /// Elements whose smallest normalised Bernstein coefficient is below this carry the Bernstein barrier.
 const BETA_ACTIVE: f64 = 0.5;
+/// L-BFGS iterations a validity solve may spend on quality once everything is valid.
+const VALID_EXTRA: usize = 20;
 /// Relative energy change between ε rounds that counts as converged.
 const CONVERGED: f64 = 1e-3;
 /// Weight of the pull of a surface node back to its matched position.
@@ -33,6 +36,7 @@ pub(crate) fn run(setup: &Setup, rest: Option<&[[f64; 3]]>, params: &Params) -> 
     let mut touched = vec![false; mesh.n_cells()];
     let mut iterations = 0;
     let mut solver_iterations = 0;
+    let target = params.min_quality;
     let mut bad: Vec<usize> = (0..mesh.n_cells()).filter(|&e| !setup.before[e].valid).collect();
     let mut rings = params.rings.max(1);
     for _ in 0..MAX_ATTEMPTS {
@@ -40,36 +44,41 @@ pub(crate) fn run(setup: &Setup, rest: Option<&[[f64; 3]]>, params: &Params) -> 
             break;
         }
         iterations += 1;
-        let region = grow(mesh, &setup.adj, &bad, rings);
-        let (its, _) = solve_region(setup, rest, &region, &mut points, &mut touched, Goal::Validity);
-        solver_iterations += its;
-        bad = region.iter().copied().filter(|&e| !element_state(mesh, &points, e).valid).collect();
+        let pass =
+            solve_clusters(setup, rest, &bad, rings, &mut points, &mut touched, Goal::Validity, target);
+        solver_iterations += pass.iterations;
+        let after = states(mesh, &points, &pass.region);
+        bad = pass.region.iter().zip(&after).filter(|(_, s)| !s.valid).map(|(&e, _)| e).collect();
         rings *= 2;
     }
     if bad.is_empty() {
         // Quality targets: elements below the target among those the matching
         // damaged (invalid before) or the repair moved, so the cost stays
         // proportional to the damage; the atlas's own poor elements are kept.
-        let mut low: Vec<usize> = (0..mesh.n_cells())
-            .filter(|&e| touched[e] || !setup.before[e].valid)
-            .filter(|&e| element_state(mesh, &points, e).quality < params.min_quality)
-            .collect();
-        low.sort_unstable();
+        let candidates: Vec<usize> =
+            (0..mesh.n_cells()).filter(|&e| touched[e] || !setup.before[e].valid).collect();
+        let cand = states(mesh, &points, &candidates);
+        let mut low: Vec<usize> =
+            candidates.iter().zip(&cand).filter(|(_, s)| s.quality < target).map(|(&e, _)| e).collect();
         for _ in 0..QUALITY_PASSES {
             if low.is_empty() {
                 break;
             }
             iterations += 1;
-            let region = grow(mesh, &setup.adj, &low, params.rings.max(1));
-            let (its, improved) =
-                solve_region(setup, rest, &region, &mut points, &mut touched, Goal::Quality);
-            solver_iterations += its;
-            low = region
-                .iter()
-                .copied()
-                .filter(|&e| element_state(mesh, &points, e).quality < params.min_quality)
-                .collect();
-            if !improved {
+            let pass = solve_clusters(
+                setup,
+                rest,
+                &low,
+                params.rings.max(1),
+                &mut points,
+                &mut touched,
+                Goal::Quality,
+                target,
+            );
+            solver_iterations += pass.iterations;
+            let after = states(mesh, &points, &low);
+            low = low.iter().zip(&after).filter(|(_, s)| s.quality < target).map(|(&e, _)| e).collect();
+            if !pass.improved {
                 break;
             }
         }
@@ -92,39 +101,91 @@ pub(crate) fn run(setup: &Setup, rest: Option<&[[f64; 3]]>, params: &Params) -> 
 enum Goal {
     /// Fewer invalid elements.
     Validity,
-    /// All valid and a higher min scaled Jacobian.
+    /// All valid and the seeds' min scaled Jacobian higher.
     Quality,
 }
 
-/// Solves every component of a region in parallel and applies the accepted
-/// results. Returns the L-BFGS iterations and whether any result was kept.
-fn solve_region(
+/// What one pass over the clusters did.
+struct Pass {
+    /// L-BFGS iterations.
+    iterations: usize,
+    /// Whether any result was kept.
+    improved: bool,
+    /// Every element of every region, sorted.
+    region: Vec<usize>,
+}
+
+/// Splits the seeds into node-connected clusters, grows each by `rings`
+/// (in the validity phase without other clusters' invalid elements, so a
+/// cluster never carries damage it cannot reach), and solves the clusters
+/// colour by colour: clusters of one colour share no element, so they are
+/// independent and solved in parallel, applied in order (deterministic).
+#[allow(clippy::too_many_arguments)]
+fn solve_clusters(
     setup: &Setup,
     rest: Option<&[[f64; 3]]>,
-    region: &[usize],
+    seeds: &[usize],
+    rings: usize,
     points: &mut [[f64; 3]],
     touched: &mut [bool],
     goal: Goal,
-) -> (usize, bool) {
-    let comps = components(setup.mesh, &setup.adj, region, |n| setup.is_pinned(n));
-    let frozen: &[[f64; 3]] = points;
-    let results: Vec<(Vec<[f64; 3]>, usize, bool)> =
-        comps.par_iter().map(|c| solve_component(setup, rest, c, frozen, goal)).collect();
-    let mut its = 0;
-    let mut any = false;
-    for (c, (pos, n, keep)) in comps.iter().zip(results) {
-        its += n;
-        if keep {
-            any = true;
-            for (&node, p) in c.free.iter().zip(pos) {
-                points[node] = p;
-            }
-            for &e in &c.elements {
-                touched[e] = true;
+    target: f64,
+) -> Pass {
+    let mesh = setup.mesh;
+    let clusters = clusters(mesh, &setup.adj, seeds);
+    let seed_set: HashSet<usize> = seeds.iter().copied().collect();
+    let regions: Vec<Vec<usize>> = clusters
+        .par_iter()
+        .map(|c| {
+            let own: HashSet<usize> = c.iter().copied().collect();
+            grow(mesh, &setup.adj, c, rings, |e| {
+                goal == Goal::Validity && seed_set.contains(&e) && !own.contains(&e)
+            })
+        })
+        .collect();
+    let colours = colour(&regions);
+    let n_colours = colours.iter().copied().max().map_or(0, |c| c + 1);
+    let mut pass = Pass { iterations: 0, improved: false, region: Vec::new() };
+    for c in 0..n_colours {
+        let members: Vec<usize> = (0..regions.len()).filter(|&i| colours[i] == c).collect();
+        let frozen: &[[f64; 3]] = points;
+        let results: Vec<Vec<(Component, Solved)>> = members
+            .par_iter()
+            .map(|&i| {
+                let own: HashSet<usize> = clusters[i].iter().copied().collect();
+                components(mesh, &setup.adj, &regions[i], |n| setup.is_pinned(n))
+                    .into_iter()
+                    .map(|comp| {
+                        let solved = solve_component(setup, rest, &comp, &own, frozen, goal, target);
+                        (comp, solved)
+                    })
+                    .collect()
+            })
+            .collect();
+        for (comp, solved) in results.into_iter().flatten() {
+            pass.iterations += solved.iterations;
+            if solved.keep {
+                pass.improved = true;
+                for (&node, p) in comp.free.iter().zip(solved.positions) {
+                    points[node] = p;
+                }
+                for &e in &comp.elements {
+                    touched[e] = true;
+                }
             }
         }
     }
-    (its, any)
+    pass.region = regions.into_iter().flatten().collect();
+    pass.region.sort_unstable();
+    pass.region.dedup();
+    pass
+}
+
+/// The outcome of one component's solve.
+struct Solved {
+    positions: Vec<[f64; 3]>,
+    iterations: usize,
+    keep: bool,
 }
 
 /// How a free node's position comes from its variables.
@@ -144,6 +205,24 @@ struct Problem {
     dofs: Vec<Dof>,
     h: f64,
     r: f64,
+    /// Per element: whether it is one of the cluster's seeds.
+    seed: Vec<bool>,
+    /// Per element: the scaled Jacobian it must reach (seeds) or keep (others).
+    floor: Vec<f64>,
+}
+
+/// The state of a component's elements at some positions.
+struct Judgement {
+    /// Elements not certified valid.
+    invalid: usize,
+    /// Min scaled Jacobian over the seeds.
+    seeds_min: f64,
+    /// Min scaled Jacobian over all elements.
+    min: f64,
+    /// Every element other than the seeds at or above its floor.
+    others_ok: bool,
+    /// Every element at or above its floor.
+    floors_met: bool,
 }
 
 impl Problem {
@@ -174,24 +253,42 @@ impl Problem {
         n
     }
 
-    /// Elements not certified valid, and the min scaled Jacobian, at free-node positions `pos`.
-    fn judge(&self, pos: &[[f64; 3]]) -> (usize, f64) {
-        let mut invalid = 0;
-        let mut min_q = f64::INFINITY;
+    /// Validity and quality of the elements at free-node positions `pos`.
+    fn judge(&self, pos: &[[f64; 3]]) -> Judgement {
         let mut xyz = [[0.0; 3]; MAX_NODES];
-        for (k, rest) in self.rest.iter().enumerate() {
+        self.summarise(self.rest.iter().enumerate().map(|(k, rest)| {
             let n = self.element_xyz(k, pos, &mut xyz);
-            let s = state_of(rest.kind, &xyz[..n]);
-            invalid += usize::from(!s.valid);
-            min_q = min_q.min(s.quality);
+            state_of(rest.kind, &xyz[..n])
+        }))
+    }
+
+    /// The judgement of the elements' states (in element order).
+    fn summarise(&self, states: impl Iterator<Item = ElementState>) -> Judgement {
+        let mut j = Judgement {
+            invalid: 0,
+            seeds_min: f64::INFINITY,
+            min: f64::INFINITY,
+            others_ok: true,
+            floors_met: true,
+        };
+        for (k, s) in states.enumerate() {
+            j.invalid += usize::from(!s.valid);
+            j.min = j.min.min(s.quality);
+            if self.seed[k] {
+                j.seeds_min = j.seeds_min.min(s.quality);
+                j.floors_met &= s.quality >= self.floor[k];
+            } else {
+                j.others_ok &= s.quality >= self.floor[k];
+            }
         }
-        (invalid, min_q)
+        j.floors_met &= j.others_ok;
+        j
     }
 
     /// Switches the Bernstein barrier on for elements whose smallest
     /// normalised coefficient is below [`BETA_ACTIVE`]; returns whether any
     /// was switched on, and the smallest coefficient of the others.
-    fn refresh_active(&self, pos: &[[f64; 3]], active: &mut [bool], scratch: &mut Scratch) -> (bool, f64) {
+    fn refresh_active(&self, pos: &[[f64; 3]], active: &mut [bool]) -> (bool, f64) {
         let mut xyz = [[0.0; 3]; MAX_NODES];
         let mut changed = false;
         let mut min_inactive = f64::INFINITY;
@@ -200,7 +297,7 @@ impl Problem {
                 continue;
             }
             let n = self.element_xyz(k, pos, &mut xyz);
-            let b = min_bernstein(rest, &xyz[..n], scratch);
+            let b = min_bernstein(rest, &xyz[..n]);
             if b < BETA_ACTIVE {
                 active[k] = true;
                 changed = true;
@@ -211,8 +308,18 @@ impl Problem {
         (changed, min_inactive)
     }
 
+    /// The min normalised det over corner tets and active Bernstein coefficients.
+    fn min_det(&self, pos: &[[f64; 3]], active: &[bool]) -> f64 {
+        let mut xyz = [[0.0; 3]; MAX_NODES];
+        let mut m = f64::INFINITY;
+        for (k, rest) in self.rest.iter().enumerate() {
+            let n = self.element_xyz(k, pos, &mut xyz);
+            m = m.min(min_det(rest, &xyz[..n], active[k]));
+        }
+        m
+    }
+
     /// Energy and gradient (with respect to the variables), and the min det.
-    #[allow(clippy::too_many_arguments)]
     fn evaluate(
         &self,
         x: &[f64],
@@ -221,7 +328,6 @@ impl Problem {
         grad: &mut [f64],
         pos: &mut [[f64; 3]],
         gpos: &mut [[f64; 3]],
-        scratch: &mut Scratch,
     ) -> (f64, f64) {
         self.positions(x, pos);
         gpos.iter_mut().for_each(|g| *g = [0.0; 3]);
@@ -232,7 +338,7 @@ impl Problem {
         for (k, rest) in self.rest.iter().enumerate() {
             let n = self.element_xyz(k, pos, &mut xyz);
             g[..n].iter_mut().for_each(|v| *v = [0.0; 3]);
-            let (e, d) = element_energy(rest, &xyz[..n], eps, active[k], &mut g[..n], scratch);
+            let (e, d) = element_energy(rest, &xyz[..n], eps, active[k], &mut g[..n]);
             energy += e;
             dmin = dmin.min(d);
             for (slot, gn) in self.slots[k][..n].iter().zip(&g[..n]) {
@@ -271,28 +377,33 @@ impl Problem {
     }
 }
 
-/// Minimises the energy of one component; returns the free nodes' new
-/// positions, the L-BFGS iterations and whether to keep them.
+/// Minimises the energy of one component (`own`: the cluster's seeds) and
+/// says whether to keep the result.
 fn solve_component(
     setup: &Setup,
     rest_points: Option<&[[f64; 3]]>,
     comp: &Component,
+    own: &HashSet<usize>,
     points: &[[f64; 3]],
     goal: Goal,
-) -> (Vec<[f64; 3]>, usize, bool) {
+    target: f64,
+) -> Solved {
     let mesh = setup.mesh;
     let index: HashMap<usize, usize> = comp.free.iter().enumerate().map(|(i, &n)| (n, i)).collect();
     let mut rest = Vec::with_capacity(comp.elements.len());
     let mut slots = Vec::with_capacity(comp.elements.len());
+    let mut seed = Vec::with_capacity(comp.elements.len());
+    let mut floor = Vec::with_capacity(comp.elements.len());
+    let mut start_states = Vec::with_capacity(comp.elements.len());
     let mut h = 0.0;
-    let mut start_min_q = f64::INFINITY;
-    let mut start_invalid = 0;
     for &e in &comp.elements {
         let cur = mesh.element_coords_in(e, points);
         let kind = cur.kind;
-        let state = element_state(mesh, points, e);
-        start_min_q = start_min_q.min(state.quality);
-        start_invalid += usize::from(!state.valid);
+        let state = state_of(kind, cur.as_slice());
+        start_states.push(state);
+        let is_seed = own.contains(&e);
+        seed.push(is_seed);
+        floor.push(if is_seed { target } else { state.quality.min(target) });
         h += mean_edge(kind, cur.as_slice());
         let from_rest = rest_points.and_then(|rp| {
             let r = mesh.element_coords_in(e, rp);
@@ -330,16 +441,16 @@ fn solve_component(
             }
         })
         .collect();
-    let problem = Problem { rest, slots, dofs, h, r: setup.radius };
+    let problem = Problem { rest, slots, dofs, h, r: setup.radius, seed, floor };
     // Starting variables.
     let mut x = vec![0.0; 3 * comp.free.len()];
     for (i, dof) in problem.dofs.iter().enumerate() {
         if let Dof::Surface { x0 } = *dof {
             let p = points[comp.free[i]];
-            let q: Vec<f64> = (0..3).map(|k| (p[k] - x0[k]) / problem.r).collect();
-            let q2 = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).min(0.98);
-            let qn = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
-            let f = if qn > 0.0 { q2.sqrt() / qn / (1.0 - q2).sqrt() } else { 0.0 };
+            let q: [f64; 3] = std::array::from_fn(|k| (p[k] - x0[k]) / problem.r);
+            let qn2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2];
+            let q2 = qn2.min(0.98);
+            let f = if qn2 > 0.0 { q2.sqrt() / qn2.sqrt() / (1.0 - q2).sqrt() } else { 0.0 };
             for k in 0..3 {
                 x[3 * i + k] = q[k] * f;
             }
@@ -347,15 +458,12 @@ fn solve_component(
     }
     let n = comp.free.len();
     let mut pos = vec![[0.0; 3]; n];
-    let mut gpos = vec![[0.0; 3]; n];
-    let mut grad = vec![0.0; 3 * n];
-    let mut scratch = Scratch::default();
     let mut active = vec![false; problem.rest.len()];
     problem.positions(&x, &mut pos);
-    problem.refresh_active(&pos, &mut active, &mut scratch);
-    let (_, mut dmin) = problem.evaluate(&x, 1.0, &active, &mut grad, &mut pos, &mut gpos, &mut scratch);
+    let start = problem.summarise(start_states.into_iter());
+    problem.refresh_active(&pos, &mut active);
+    let dmin = problem.min_det(&pos, &active);
     let mut eps = if dmin > 0.0 { 1e-10 } else { (1e-12 + 0.04 * dmin * dmin).sqrt() };
-    let (mut e_prev, _) = problem.evaluate(&x, eps, &active, &mut grad, &mut pos, &mut gpos, &mut scratch);
     let lp = LbfgsParams {
         max_iterations: 60,
         gradient_tolerance: 1e-5,
@@ -364,35 +472,75 @@ fn solve_component(
     };
     let mut its = 0;
     let (mut p_buf, mut g_buf) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
-    let mut s_buf = Scratch::default();
+    // Iterations since every element was first seen valid (validity phase).
+    let valid_since: Cell<Option<usize>> = Cell::new(None);
+    let done: Cell<Option<Judgement>> = Cell::new(None);
     for _ in 0..MAX_ROUNDS {
-        let info = minimize(&mut x, &lp, |x, g| {
-            problem.evaluate(x, eps, &active, g, &mut p_buf, &mut g_buf, &mut s_buf).0
-        });
+        // (energy, min det) at the round's start and at the last accepted point.
+        let first: Cell<Option<(f64, f64)>> = Cell::new(None);
+        let last = Cell::new((f64::NAN, f64::NEG_INFINITY));
+        let accepted = Cell::new(None);
+        let step = Cell::new(0usize);
+        let p_ref = std::cell::RefCell::new(&mut p_buf);
+        let info = minimize_until(
+            &mut x,
+            &lp,
+            |x, g| {
+                let ed = problem.evaluate(x, eps, &active, g, &mut p_ref.borrow_mut(), &mut g_buf);
+                last.set(ed);
+                if first.get().is_none() {
+                    first.set(Some(ed));
+                }
+                ed.0
+            },
+            || {
+                // The accepted point is the last one evaluated: its positions are in p_buf.
+                step.set(step.get() + 1);
+                accepted.set(Some(last.get()));
+                if last.get().1 <= 0.0 {
+                    return false;
+                }
+                let j = problem.judge(&p_ref.borrow());
+                if j.invalid > 0 {
+                    return false;
+                }
+                let since = valid_since.get().unwrap_or(its + step.get());
+                valid_since.set(Some(since));
+                let stop =
+                    j.floors_met || (goal == Goal::Validity && its + step.get() >= since + VALID_EXTRA);
+                if stop {
+                    done.set(Some(j));
+                }
+                stop
+            },
+        );
         its += info.iterations;
-        let (e, d) = problem.evaluate(&x, eps, &active, &mut grad, &mut pos, &mut gpos, &mut scratch);
-        let (activated, min_inactive) = problem.refresh_active(&pos, &mut active, &mut scratch);
-        dmin = d.min(min_inactive);
+        if info.stopped {
+            break;
+        }
+        let Some((e_prev, d_prev)) = first.get() else { break };
+        let (e, d) = accepted.get().unwrap_or((e_prev, d_prev));
+        problem.positions(&x, &mut pos);
+        let (activated, min_inactive) = problem.refresh_active(&pos, &mut active);
+        let dmin = d.min(min_inactive);
         // ε update of Garanzha et al. (2021).
         let sigma = (1.0 - e / e_prev).max(0.1);
         let mu = (1.0 - sigma) * chi(dmin, eps).0;
         let converged = !activated && dmin > 0.0 && (e_prev - e).abs() <= CONVERGED * e.abs();
         eps = if dmin < mu { 2.0 * (mu * (mu - dmin)).sqrt() } else { 1e-10 };
-        // The validity phase is done as soon as every element is certified;
-        // raising quality further is the quality phase's job.
-        if converged || (goal == Goal::Validity && dmin > 0.0 && problem.judge(&pos).0 == 0) {
+        if converged {
             break;
         }
-        e_prev = problem.evaluate(&x, eps, &active, &mut grad, &mut pos, &mut gpos, &mut scratch).0;
     }
     problem.positions(&x, &mut pos);
-    // Judge the result on the real validity test.
-    let (invalid, min_q) = problem.judge(&pos);
+    // Judge the result on the real validity test (done when the stop test judged these positions).
+    let end = done.into_inner().unwrap_or_else(|| problem.judge(&pos));
     let keep = match goal {
         Goal::Validity => {
-            invalid < start_invalid || (invalid == start_invalid && invalid > 0 && min_q > start_min_q)
+            end.invalid < start.invalid
+                || (end.invalid == start.invalid && end.invalid > 0 && end.min > start.min)
         }
-        Goal::Quality => invalid == 0 && min_q > start_min_q,
+        Goal::Quality => end.invalid == 0 && end.seeds_min > start.seeds_min && end.others_ok,
     };
-    (pos, its, keep)
+    Solved { positions: pos, iterations: its, keep }
 }

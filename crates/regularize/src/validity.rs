@@ -23,21 +23,6 @@ pub(crate) fn certified(kind: CellType, xyz: &[[f64; 3]]) -> bool {
     certify::certify(kind, xyz, &certify::CertifyParams::default()).validity == certify::Validity::Valid
 }
 
-/// Bernstein coefficients of detJ.
-pub(crate) fn bernstein_coefficients(kind: CellType, xyz: &[[f64; 3]], out: &mut Vec<f64>) {
-    certify::bernstein_coefficients(kind, xyz, out);
-}
-
-/// Bernstein coefficients of detJ and their gradients with respect to every node.
-pub(crate) fn bernstein_gradients(
-    kind: CellType,
-    xyz: &[[f64; 3]],
-    coeffs: &mut Vec<f64>,
-    grads: &mut Vec<[[f64; 3]; MAX_NODES]>,
-) {
-    certify::bernstein_gradients(kind, xyz, coeffs, grads);
-}
-
 /// Verdict's scaled Jacobian of the element.
 pub(crate) fn scaled_jacobian(kind: CellType, xyz: &[[f64; 3]]) -> f64 {
     quality::scaled_jacobian(kind, xyz)

@@ -203,6 +203,15 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
+/// The face-size case of the bench: 24 x 24 x 10 cubes with wedge columns
+/// (6,912 elements, about the face atlas), a smooth warp and 5% inverted.
+pub fn face_size_case() -> Mesh {
+    let mut mesh = block(Fill::Mixed, [24, 24, 10], 1.0);
+    warp(&mut mesh, 1.0, 3);
+    invert(&mut mesh, 0.05, true, 5);
+    mesh
+}
+
 /// Kicks random nodes until about `fraction` of the elements are irregular.
 ///
 /// Interior nodes move 1.0–1.6 local edge lengths in a random direction;
