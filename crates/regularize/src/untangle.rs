@@ -60,6 +60,7 @@ pub(crate) fn run(setup: &Setup, rest: Option<&[[f64; 3]]>, params: &Params) -> 
         let cand = states(mesh, &points, &candidates);
         let mut low: Vec<usize> =
             candidates.iter().zip(&cand).filter(|(_, s)| s.quality < target).map(|(&e, _)| e).collect();
+
         for _ in 0..QUALITY_PASSES {
             if low.is_empty() {
                 break;

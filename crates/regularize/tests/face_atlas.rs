@@ -6,7 +6,7 @@ mod support;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use meshmatch_mesh::{MAX_NODES, certify, jacobian};
+use meshmatch_mesh::{MAX_NODES, certify, jacobian, quality};
 use meshmatch_regularize::{Params, Strategy, regularize_with_rest};
 
 fn shared_data() -> PathBuf {
@@ -80,6 +80,57 @@ fn face_atlas_becomes_valid(strategy: Strategy) {
                     assert_eq!(cert.validity, certify::Validity::Valid, "{strategy}: element {e}");
                 }
                 assert!(r.max_surface_move <= r.surface_radius * (1.0 + 1e-9));
+                let sj = |pts: &[[f64; 3]], e: usize| {
+                    let c = mesh.element_coords_in(e, pts);
+                    quality::scaled_jacobian(c.kind, c.as_slice())
+                };
+                let atlas_min =
+                    (0..mesh.n_cells()).map(|e| sj(&atlas.points, e)).fold(f64::INFINITY, f64::min);
+                let damaged: Vec<usize> = (0..mesh.n_cells())
+                    .filter(|&e| {
+                        let c = mesh.element_coords(e);
+                        certify::certify(c.kind, c.as_slice(), &certify::CertifyParams::default()).validity
+                            != certify::Validity::Valid
+                    })
+                    .collect();
+                let damaged_min = damaged.iter().map(|&e| sj(&out.points, e)).fold(f64::INFINITY, f64::min);
+                let damaged_low =
+                    damaged.iter().filter(|&&e| sj(&out.points, e) < params.min_quality).count();
+                let worst = (0..mesh.n_cells())
+                    .min_by(|&a, &b| sj(&out.points, a).total_cmp(&sj(&out.points, b)))
+                    .unwrap();
+                println!(
+                    "{strategy}: atlas min scaled Jacobian {atlas_min:.3}; repaired elements: min {damaged_min:.3}, \
+                     {damaged_low} of {} below {}; worst element {worst}: {:.3} (atlas {:.3}, matched {:.3}); {} below the target overall",
+                    damaged.len(),
+                    params.min_quality,
+                    sj(&out.points, worst),
+                    sj(&atlas.points, worst),
+                    sj(&mesh.points, worst),
+                    r.below_quality_after
+                );
+                // Quality phase: every repaired element well inside the valid
+                // set, few below the target, and the mesh's min no lower than
+                // the worst element the matching left intact (an atlas element
+                // with scaled Jacobian 0.009 that no move within r improves).
+                let intact_min = (0..mesh.n_cells())
+                    .filter(|e| damaged.binary_search(e).is_err())
+                    .map(|e| sj(&mesh.points, e))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    damaged_min > 0.02,
+                    "{strategy}: a repaired element has scaled Jacobian {damaged_min}"
+                );
+                assert!(
+                    10 * damaged_low < damaged.len(),
+                    "{strategy}: {damaged_low} repaired elements below the target"
+                );
+                assert!(r.min_scaled_jacobian_after > r.min_scaled_jacobian_before);
+                assert!(
+                    r.min_scaled_jacobian_after >= intact_min - 1e-12,
+                    "{strategy}: min scaled Jacobian {} below the intact elements' {intact_min}",
+                    r.min_scaled_jacobian_after
+                );
             }
             Err(e) => panic!("{strategy} failed after {:.3} s: {e}", elapsed.as_secs_f64()),
         }

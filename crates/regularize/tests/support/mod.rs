@@ -282,3 +282,37 @@ pub fn invert(mesh: &mut Mesh, fraction: f64, boundary: bool, seed: u64) -> usiz
     }
     count
 }
+
+/// Kicks interior lattice nodes of an `n³` hex block (no two within one
+/// cube of each other) until `target` elements are irregular.
+pub fn kick_block(mesh: &mut Mesh, n: usize, target: usize, seed: u64) -> usize {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let id = |i: usize, j: usize, k: usize| (k * (n + 1) + j) * (n + 1) + i;
+    let cell = |i: usize, j: usize, k: usize| (k * n + j) * n + i;
+    let mut kicked = vec![false; mesh.n_points()];
+    let mut count = 0;
+    while count < target {
+        let (i, j, k) = (rng.random_range(2..n - 1), rng.random_range(2..n - 1), rng.random_range(2..n - 1));
+        let near =
+            (i - 2..=i + 2).any(|a| (j - 2..=j + 2).any(|b| (k - 2..=k + 2).any(|c| kicked[id(a, b, c)])));
+        if near {
+            continue;
+        }
+        let v = id(i, j, k);
+        kicked[v] = true;
+        let d: [f64; 3] = [0, 1, 2].map(|_| rng.random_range(-1.0..1.0));
+        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-3);
+        let m = rng.random_range(1.0..1.6);
+        for (p, da) in mesh.points[v].iter_mut().zip(d) {
+            *p += m * da / l;
+        }
+        for (a, b, c) in
+            [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1), (1, 1, 1)]
+        {
+            if corner_irregular(mesh, cell(i - a, j - b, k - c)) {
+                count += 1;
+            }
+        }
+    }
+    count
+}
