@@ -1,27 +1,62 @@
-//! Bounding-volume hierarchy (AABB tree) for nearest-primitive search: binned surface-area-heuristic
-//! build, inner nodes holding both children's boxes in one cache line, and a stack-based traversal
-//! that never allocates.
+//! Bounding-volume hierarchy for nearest-triangle search: a binned surface-area-heuristic binary
+//! build collapsed into a 4-wide tree whose nodes hold their children's boxes and bounding cylinders
+//! in f32 (one coordinate of all four children side by side, so one query bounds the four children
+//! in SIMD lanes), one triangle per leaf, and a stack-based traversal that never allocates.
 
-/// Most primitives in one leaf.
-pub(crate) const LEAF_SIZE: usize = 4;
+use crate::vec3::{add, cross, dot, normalize, sub};
+
 /// Bins per axis of the surface-area heuristic.
 const BINS: usize = 16;
-/// Below this depth the build splits at the median, so the tree is never deeper than `STACK`.
+/// Below this depth the build splits at the median, so the binary tree is at most 40 + 28 deep.
 const SAH_DEPTH: usize = 40;
-/// Traversal stack depth (one entry per level at most).
-const STACK: usize = 72;
-/// Marks a child reference as a leaf: `LEAF | first << 3 | count`.
+/// Children per node.
+const WIDTH: usize = 4;
+/// Traversal stack depth: at most 3 entries stay per level of a tree at most 68 deep.
+const STACK: usize = 208;
+/// Marks a child reference as a leaf: `LEAF | slot`.
 const LEAF: u32 = 1 << 31;
-/// Most primitives a tree holds (the leaf reference keeps `first` in 28 bits).
+/// An unused child slot (its box is empty and it is never entered).
+const NONE: u32 = u32::MAX;
+/// Most primitives a tree holds.
 pub(crate) const MAX_PRIMITIVES: usize = 1 << 28;
+/// Query coordinates are clamped to ±this in f32 (a box distance from a clamped point never exceeds
+/// the true one when the boxes lie within it; farther boxes are infinite either way).
+const F32_CLAMP: f64 = 1e30;
 
-/// An inner node: the boxes of its two children (f32, rounded outward) and references to them.
+/// An inner node: for up to four children (lane `i` of each array), their box (f32, rounded
+/// outward; `lo[axis][i]`), their bounding cylinder (centre `c`, axis `n`, radius `r`, half
+/// thickness `t`: every point p of the child has |(p − c)·n| ≤ t and |(p − c)×n| ≤ r) and
+/// references to them.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node {
-    min: [[f32; 3]; 2],
-    max: [[f32; 3]; 2],
-    child: [u32; 2],
+    lo: [[f32; WIDTH]; 3],
+    hi: [[f32; WIDTH]; 3],
+    c: [[f32; WIDTH]; 3],
+    n: [[f32; WIDTH]; 3],
+    r: [f32; WIDTH],
+    t: [f32; WIDTH],
+    child: [u32; WIDTH],
+}
+
+/// A node without children: NaN boxes and cylinders, whose distance is NaN and never within a bound.
+const EMPTY_NODE: Node = Node {
+    lo: [[f32::NAN; WIDTH]; 3],
+    hi: [[f32::NAN; WIDTH]; 3],
+    c: [[f32::NAN; WIDTH]; 3],
+    n: [[f32::NAN; WIDTH]; 3],
+    r: [f32::NAN; WIDTH],
+    t: [f32::NAN; WIDTH],
+    child: [NONE; WIDTH],
+};
+
+/// What one query needs in f32: the point rounded down, up and to nearest, and the rounding
+/// margin of the cylinder distance (`None`: coordinates too large, cylinders unused).
+struct Query {
+    pl: [f32; 3],
+    ph: [f32; 3],
+    x: [f32; 3],
+    margin: Option<f32>,
 }
 
 /// A built hierarchy over primitives given by their boxes.
@@ -30,6 +65,8 @@ pub(crate) struct Bvh {
     nodes: Vec<Node>,
     root: u32,
     bounds: [[f64; 3]; 2],
+    /// Largest absolute vertex coordinate.
+    coord: f64,
 }
 
 type Aabb = [[f64; 3]; 2];
@@ -71,32 +108,173 @@ fn half_area(b: &Aabb) -> f64 {
     if e[0] < 0.0 { 0.0 } else { e[0] * e[1] + e[1] * e[2] + e[2] * e[0] }
 }
 
-/// The larger of `a` and `b` (one `maxsd`; `f64::max` also orders NaNs, which queries never hold).
-#[inline(always)]
-fn max(a: f64, b: f64) -> f64 {
-    if a > b { a } else { b }
+/// `v` rounded down and up to f32 (after clamping to ±`F32_CLAMP`).
+fn round_f32(v: f64) -> (f32, f32) {
+    let v = v.clamp(-F32_CLAMP, F32_CLAMP);
+    let f = v as f32;
+    let back = f64::from(f);
+    if back > v {
+        (f.next_down(), f)
+    } else if back < v {
+        (f, f.next_up())
+    } else {
+        (f, f)
+    }
 }
 
-/// Squared distance from `p` to the box [lo, hi].
+/// The pruning bound in f32: at least `b (1 + 4e-6)`, which covers the rounding of the f32 box
+/// distance (at most 5 roundings of 2^-24 each, all of which can only lower it relative to the
+/// true one, see `lower_bounds`), plus an absolute 1e-37 for underflow.
 #[inline(always)]
-fn box_dist2(p: [f64; 3], lo: &[f32; 3], hi: &[f32; 3]) -> f64 {
-    let mut d2 = 0.0;
-    for k in 0..3 {
-        let d = max(max(f64::from(lo[k]) - p[k], p[k] - f64::from(hi[k])), 0.0);
-        d2 += d * d;
+fn bound_f32(b: f64) -> f32 {
+    let t = b * (1.0 + 4e-6) + 1e-37;
+    let f = t as f32;
+    if f64::from(f) < t { f.next_up() } else { f }
+}
+
+/// Lower bounds of the squared distances from the query to the four children of `n`: the larger of
+/// the box distance and the cylinder distance, each at most (1 + 2^-24)^5 times the true one.
+///
+/// Box: the differences use the rounded coordinate that makes them smaller, and each operation
+/// after them rounds by at most one relative ulp. Cylinder: (|h| − t − m)₊² + (ρ − r − m)₊² with
+/// h = (c − x)·n and ρ = |(c − x)×n|, where the margin m bounds the rounding of x, h and ρ.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn lower_bounds(n: &Node, q: &Query) -> [f32; WIDTH] {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE is part of the x86_64 baseline, so these intrinsics are always available; they
+    // only compute on values (no memory access).
+    unsafe {
+        let zero = _mm_setzero_ps();
+        let mut d2 = zero;
+        for k in 0..3 {
+            let lo: __m128 = bytemuck::cast(n.lo[k]);
+            let hi: __m128 = bytemuck::cast(n.hi[k]);
+            // NaN only in empty slots: the query is finite, and an infinite box side meets a finite one.
+            let a = _mm_sub_ps(lo, _mm_set1_ps(q.ph[k]));
+            let b = _mm_sub_ps(_mm_set1_ps(q.pl[k]), hi);
+            // max(0, ·) keeps the NaN of an empty slot (maxps returns its second operand on NaN).
+            let m = _mm_max_ps(zero, _mm_max_ps(a, b));
+            d2 = _mm_add_ps(d2, _mm_mul_ps(m, m));
+        }
+        let Some(margin) = q.margin else { return bytemuck::cast(d2) };
+        let w: [__m128; 3] = std::array::from_fn(|k| _mm_sub_ps(bytemuck::cast(n.c[k]), _mm_set1_ps(q.x[k])));
+        let a: [__m128; 3] = [bytemuck::cast(n.n[0]), bytemuck::cast(n.n[1]), bytemuck::cast(n.n[2])];
+        let h =
+            _mm_add_ps(_mm_add_ps(_mm_mul_ps(w[0], a[0]), _mm_mul_ps(w[1], a[1])), _mm_mul_ps(w[2], a[2]));
+        let c0 = _mm_sub_ps(_mm_mul_ps(w[1], a[2]), _mm_mul_ps(w[2], a[1]));
+        let c1 = _mm_sub_ps(_mm_mul_ps(w[2], a[0]), _mm_mul_ps(w[0], a[2]));
+        let c2 = _mm_sub_ps(_mm_mul_ps(w[0], a[1]), _mm_mul_ps(w[1], a[0]));
+        let rho2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(c0, c0), _mm_mul_ps(c1, c1)), _mm_mul_ps(c2, c2));
+        let rho = _mm_sqrt_ps(rho2);
+        let m = _mm_set1_ps(margin);
+        let abs_h = _mm_andnot_ps(_mm_set1_ps(-0.0), h);
+        let t = _mm_add_ps(bytemuck::cast(n.t), m);
+        let r = _mm_add_ps(bytemuck::cast(n.r), m);
+        let dh = _mm_max_ps(zero, _mm_sub_ps(abs_h, t));
+        let dr = _mm_max_ps(zero, _mm_sub_ps(rho, r));
+        let cyl = _mm_add_ps(_mm_mul_ps(dh, dh), _mm_mul_ps(dr, dr));
+        bytemuck::cast(_mm_max_ps(d2, cyl))
+    }
+}
+
+/// Portable version of the SSE `lower_bounds` (same operations, same rounding).
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn lower_bounds(n: &Node, q: &Query) -> [f32; WIDTH] {
+    let keep_nan_max = |a: f32, b: f32| if a > b { a } else { b };
+    let mut d2 = [0f32; WIDTH];
+    for i in 0..WIDTH {
+        for k in 0..3 {
+            let m = keep_nan_max(0.0, keep_nan_max(n.lo[k][i] - q.ph[k], q.pl[k] - n.hi[k][i]));
+            d2[i] += m * m;
+        }
+        if let Some(margin) = q.margin {
+            let w: [f32; 3] = std::array::from_fn(|k| n.c[k][i] - q.x[k]);
+            let a = [n.n[0][i], n.n[1][i], n.n[2][i]];
+            let h = w[0] * a[0] + w[1] * a[1] + w[2] * a[2];
+            let c = [w[1] * a[2] - w[2] * a[1], w[2] * a[0] - w[0] * a[2], w[0] * a[1] - w[1] * a[0]];
+            let rho = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+            let dh = keep_nan_max(0.0, h.abs() - (n.t[i] + margin));
+            let dr = keep_nan_max(0.0, rho - (n.r[i] + margin));
+            d2[i] = keep_nan_max(d2[i], dh * dh + dr * dr);
+        }
     }
     d2
+}
+
+/// The bounding cylinder (centre, axis, radius, half thickness; f32, rounded up) of triangles:
+/// the axis is their area-weighted normal (or z when it vanishes), the centre their box's centre,
+/// padded like the boxes (1e-12 of the largest coordinate) for rounded closest points.
+fn cylinder(tris: &[[[f64; 3]; 3]], slots: &[u32]) -> ([f32; 3], [f32; 3], f32, f32) {
+    let mut sum = [0.0; 3];
+    let mut b = EMPTY;
+    for &s in slots {
+        let [p, q, r] = tris[s as usize];
+        sum = add(sum, cross(sub(q, p), sub(r, p)));
+        for v in [p, q, r] {
+            b = union(&b, &[v, v]);
+        }
+    }
+    let axis = normalize(sum);
+    let axis = if axis == [0.0; 3] { [0.0, 0.0, 1.0] } else { axis };
+    let n = axis.map(|a| a as f32);
+    let c: [f32; 3] = std::array::from_fn(|k| (0.5 * (b[0][k] + b[1][k])) as f32);
+    let (nd, cd) = (n.map(f64::from), c.map(f64::from));
+    let (mut r, mut t, mut coord) = (0.0f64, 0.0f64, 0.0f64);
+    for &s in slots {
+        for v in tris[s as usize] {
+            let w = sub(v, cd);
+            t = t.max(dot(w, nd).abs());
+            r = r.max(dot(cross(w, nd), cross(w, nd)).sqrt());
+            coord = v.iter().fold(coord, |m, x| m.max(x.abs()));
+        }
+    }
+    // The f64 values are within ~1e-15 relative of exact; the padding covers that too.
+    let pad = 1e-12 * (coord + r + t) + f64::MIN_POSITIVE;
+    let up = |v: f64| {
+        let f = v as f32;
+        if f64::from(f) < v { f.next_up() } else { f }
+    };
+    (c, n, up(r + pad), up(t + pad))
+}
+
+/// Bit i set when lane i of `d` is at most `b` (never for NaN lanes).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn within(d: &[f32; WIDTH], b: f32) -> u32 {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE is part of the x86_64 baseline; value-only intrinsics.
+    unsafe { _mm_movemask_ps(_mm_cmple_ps(bytemuck::cast(*d), _mm_set1_ps(b))) as u32 }
+}
+
+/// Portable version of the SSE `within`.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn within(d: &[f32; WIDTH], b: f32) -> u32 {
+    (0..WIDTH).filter(|&i| d[i] <= b).fold(0, |m, i| m | 1 << i)
+}
+
+/// A node of the binary build over slots `first..first + count`: `left == NONE` marks a leaf whose
+/// primitive slot is `right`.
+#[derive(Clone, Copy)]
+struct BinNode {
+    bounds: Aabb,
+    left: u32,
+    right: u32,
+    first: u32,
+    count: u32,
 }
 
 struct Build<'a> {
     boxes: &'a [Aabb],
     centroids: &'a [[f64; 3]],
-    nodes: Vec<Node>,
+    bin: Vec<BinNode>,
 }
 
 impl Build<'_> {
-    /// Builds the subtree over `order` (primitive slots `offset..`); returns its reference and box.
-    fn node(&mut self, order: &mut [u32], offset: usize, depth: usize) -> (u32, Aabb) {
+    /// Builds the binary subtree over `order` (primitive slots `offset..`); returns its index.
+    fn node(&mut self, order: &mut [u32], offset: usize, depth: usize) -> u32 {
         let mut bounds = EMPTY;
         let mut cb = EMPTY;
         for &t in order.iter() {
@@ -104,18 +282,23 @@ impl Build<'_> {
             let c = self.centroids[t as usize];
             cb = union(&cb, &[c, c]);
         }
-        if order.len() <= LEAF_SIZE {
-            return (LEAF | (offset as u32) << 3 | order.len() as u32, bounds);
+        let me = self.bin.len();
+        self.bin.push(BinNode {
+            bounds,
+            left: NONE,
+            right: offset as u32,
+            first: offset as u32,
+            count: order.len() as u32,
+        });
+        if order.len() > 1 {
+            let mid = self.split(order, &cb, depth);
+            let (left, right) = order.split_at_mut(mid);
+            let l = self.node(left, offset, depth + 1);
+            let r = self.node(right, offset + mid, depth + 1);
+            self.bin[me].left = l;
+            self.bin[me].right = r;
         }
-        let mid = self.split(order, &cb, depth);
-        let me = self.nodes.len();
-        self.nodes.push(Node { min: [[0.0; 3]; 2], max: [[0.0; 3]; 2], child: [0; 2] });
-        let (left, right) = order.split_at_mut(mid);
-        let (rl, bl) = self.node(left, offset, depth + 1);
-        let (rr, br) = self.node(right, offset + mid, depth + 1);
-        let ((l0, h0), (l1, h1)) = (to_f32(&bl), to_f32(&br));
-        self.nodes[me] = Node { min: [l0, l1], max: [h0, h1], child: [rl, rr] };
-        (me as u32, bounds)
+        me as u32
     }
 
     /// Reorders `order` into two non-empty parts and returns the size of the first.
@@ -193,25 +376,73 @@ impl Build<'_> {
         });
         mid
     }
+
+    /// Collapses the binary subtree at `i` into 4-wide nodes (the largest inner child is opened
+    /// until a node has four children); returns its reference.
+    fn collapse(&self, i: u32, tris: &[[[f64; 3]; 3]], order: &[u32], nodes: &mut Vec<Node>) -> u32 {
+        let b = self.bin[i as usize];
+        if b.left == NONE {
+            return LEAF | b.right;
+        }
+        let mut kids = [b.left, b.right, NONE, NONE];
+        let mut count = 2;
+        while count < WIDTH {
+            let mut open = None;
+            let mut area = -1.0;
+            for (j, &kid) in kids[..count].iter().enumerate() {
+                let k = &self.bin[kid as usize];
+                if k.left != NONE && half_area(&k.bounds) > area {
+                    open = Some(j);
+                    area = half_area(&k.bounds);
+                }
+            }
+            let Some(j) = open else { break };
+            let k = self.bin[kids[j] as usize];
+            kids[j] = k.left;
+            kids[count] = k.right;
+            count += 1;
+        }
+        let me = nodes.len();
+        nodes.push(EMPTY_NODE);
+        let mut node = EMPTY_NODE;
+        for (j, &kid) in kids[..count].iter().enumerate() {
+            let k = &self.bin[kid as usize];
+            let (lo, hi) = to_f32(&k.bounds);
+            let (c, n, r, t) = cylinder(tris, &order[k.first as usize..(k.first + k.count) as usize]);
+            for a in 0..3 {
+                node.lo[a][j] = lo[a];
+                node.hi[a][j] = hi[a];
+                node.c[a][j] = c[a];
+                node.n[a][j] = n[a];
+            }
+            node.r[j] = r;
+            node.t[j] = t;
+            node.child[j] = self.collapse(kid, tris, order, nodes);
+        }
+        nodes[me] = node;
+        me as u32
+    }
 }
 
 impl Bvh {
-    /// Builds the tree over primitive boxes; returns it and the slot order (slot -> primitive).
-    /// `boxes` must be non-empty, finite and hold fewer than `MAX_PRIMITIVES` boxes.
-    pub(crate) fn build(boxes: &[Aabb]) -> (Bvh, Vec<u32>) {
-        debug_assert!(!boxes.is_empty() && boxes.len() < MAX_PRIMITIVES);
+    /// Builds the tree over triangles; returns it and the slot order (slot -> triangle).
+    /// `tris` must be non-empty, finite and hold fewer than `MAX_PRIMITIVES` triangles.
+    pub(crate) fn build(tris: &[[[f64; 3]; 3]]) -> (Bvh, Vec<u32>) {
+        debug_assert!(!tris.is_empty() && tris.len() < MAX_PRIMITIVES);
+        let boxes: Vec<Aabb> = tris.iter().map(|t| crate::vec3::bounds(t)).collect();
+        let boxes = &boxes[..];
         let centroids: Vec<[f64; 3]> = boxes
             .iter()
             .map(|b| [0.5 * (b[0][0] + b[1][0]), 0.5 * (b[0][1] + b[1][1]), 0.5 * (b[0][2] + b[1][2])])
             .collect();
         let mut order: Vec<u32> = (0..boxes.len() as u32).collect();
-        let mut build = Build {
-            boxes,
-            centroids: &centroids,
-            nodes: Vec::with_capacity(2 * boxes.len() / LEAF_SIZE + 1),
-        };
-        let (root, bounds) = build.node(&mut order, 0, 0);
-        (Bvh { nodes: build.nodes, root, bounds }, order)
+        let mut build = Build { boxes, centroids: &centroids, bin: Vec::with_capacity(2 * boxes.len()) };
+        let top = build.node(&mut order, 0, 0);
+        let mut nodes = Vec::with_capacity(boxes.len() / 2 + 1);
+        let root = build.collapse(top, tris, &order, &mut nodes);
+        let bounds = build.bin[top as usize].bounds;
+        let coord = bounds.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        (Bvh { nodes, root, bounds, coord }, order)
     }
 
     /// Bounding box of all primitives.
@@ -224,37 +455,55 @@ impl Bvh {
         self.nodes.len() * std::mem::size_of::<Node>()
     }
 
-    /// Visits every leaf that can hold a primitive within the current bound of `x`, nearest box first.
+    /// Visits every primitive that can lie within the current bound of `x`, nearer boxes first.
     ///
-    /// `test(slot, bound)` examines one primitive slot and returns the new bound: the squared
-    /// distance below or at which a primitive is still of interest (starts at `bound`).
+    /// `bound` is a squared distance; `test(slot, bound)` examines one primitive slot and returns
+    /// the new bound (the squared distance at or below which a primitive is still of interest).
+    /// A box is skipped only when its true squared distance to `x` exceeds the bound.
     #[inline(always)]
     pub(crate) fn nearest(&self, x: [f64; 3], mut bound: f64, mut test: impl FnMut(usize, f64) -> f64) {
-        let mut stack = [(0u32, 0.0f64); STACK];
+        if self.root & LEAF != 0 {
+            test((self.root & !LEAF) as usize, bound);
+            return;
+        }
+        let mut q = Query { pl: [0.0; 3], ph: [0.0; 3], x: [0.0; 3], margin: None };
+        for (k, &v) in x.iter().enumerate() {
+            (q.pl[k], q.ph[k]) = round_f32(v);
+        }
+        let big = x.iter().fold(self.coord, |m, v| m.max(v.abs()));
+        if big < 1e18 {
+            // Rounding x to f32 and computing h and ρ in f32 errs by well under 64 ulps of the
+            // largest coordinate involved (query or vertex).
+            q.x = x.map(|v| v as f32);
+            q.margin = Some((64.0 * f64::from(f32::EPSILON) * 2.0 * big + 1e-30) as f32);
+        }
+        let mut b32 = bound_f32(bound);
+        let mut stack = [(0u32, 0f32); STACK];
         let mut top = 0usize;
         let mut r = self.root;
         loop {
-            if r & LEAF != 0 {
-                let first = ((r & !LEAF) >> 3) as usize;
-                for slot in first..first + (r & 7) as usize {
-                    bound = test(slot, bound);
-                }
-            } else {
-                let n = &self.nodes[r as usize];
-                let d0 = box_dist2(x, &n.min[0], &n.max[0]);
-                let d1 = box_dist2(x, &n.min[1], &n.max[1]);
-                let (near, dn, far, df) = if d0 <= d1 {
-                    (n.child[0], d0, n.child[1], d1)
-                } else {
-                    (n.child[1], d1, n.child[0], d0)
-                };
-                if dn <= bound {
-                    if df <= bound {
-                        stack[top] = (far, df);
-                        top += 1;
+            let n = &self.nodes[r as usize];
+            let d = lower_bounds(n, &q);
+            // Leaves are tested at once; inner children are pushed, nearest on top.
+            let mut hits = within(&d, b32);
+            let pushed = top;
+            while hits != 0 {
+                let i = hits.trailing_zeros() as usize;
+                hits &= hits - 1;
+                let c = n.child[i];
+                if c & LEAF != 0 {
+                    if d[i] <= b32 {
+                        bound = test((c & !LEAF) as usize, bound);
+                        b32 = bound_f32(bound);
                     }
-                    r = near;
-                    continue;
+                } else {
+                    let mut j = top;
+                    while j > pushed && stack[j - 1].1 < d[i] {
+                        stack[j] = stack[j - 1];
+                        j -= 1;
+                    }
+                    stack[j] = (c, d[i]);
+                    top += 1;
                 }
             }
             loop {
@@ -262,9 +511,9 @@ impl Bvh {
                     return;
                 }
                 top -= 1;
-                let (n, d) = stack[top];
-                if d <= bound {
-                    r = n;
+                let (c, dist) = stack[top];
+                if dist <= b32 {
+                    r = c;
                     break;
                 }
             }

@@ -25,6 +25,12 @@ pub trait DistanceField: Sync {
     /// Distance, closest point, gradient and target index at `x`; never allocates (NaN distance at a non-finite `x`).
     fn query(&self, x: [f64; 3]) -> Hit;
 
+    /// The same hit as `query`, possibly found faster given the `index` of a hit at a nearby point.
+    fn query_near(&self, x: [f64; 3], hint: usize) -> Hit {
+        let _ = hint;
+        self.query(x)
+    }
+
     /// Queries every point of `xs` into `out` in parallel; bit-identical at any thread count.
     ///
     /// # Panics
@@ -88,8 +94,11 @@ pub(crate) fn query_batch_sorted<F: DistanceField + ?Sized>(field: &F, xs: &[[f6
     order.par_sort_unstable();
     let mut sorted = vec![Hit::default(); xs.len()];
     sorted.par_chunks_mut(BATCH_CHUNK).zip(order.par_chunks(BATCH_CHUNK)).for_each(|(hits, order)| {
+        // Neighbours in Morton order are close: each query starts from the previous one's target.
+        let mut hint = usize::MAX;
         for (h, &(_, i)) in hits.iter_mut().zip(order) {
-            *h = field.query(xs[i as usize]);
+            *h = field.query_near(xs[i as usize], hint);
+            hint = h.index;
         }
     });
     for (h, &(_, i)) in sorted.iter().zip(&order) {

@@ -19,6 +19,8 @@ pub struct SurfaceField {
     bvh: Bvh,
     /// Triangles in leaf order.
     tris: Vec<Triangle>,
+    /// Per original triangle: its slot in `tris`.
+    slots: Vec<u32>,
     /// Per original triangle: vertex indices.
     faces: Vec<[u32; 3]>,
     /// Per original triangle: unit face normal (zero when degenerate).
@@ -63,13 +65,17 @@ impl SurfaceField {
         let n_degenerate = prepared.iter().filter(|t| t.is_degenerate()).count();
 
         let (face_normals, edge_normals, vertex_normals, signed) = pseudonormals(vertices, &faces, &prepared);
-        let boxes: Vec<[[f64; 3]; 2]> =
-            faces.iter().map(|f| crate::vec3::bounds(&f.map(|i| vertices[i as usize]))).collect();
-        let (bvh, order) = Bvh::build(&boxes);
+        let corners: Vec<[[f64; 3]; 3]> = faces.iter().map(|f| f.map(|i| vertices[i as usize])).collect();
+        let (bvh, order) = Bvh::build(&corners);
         let tris = order.iter().map(|&i| prepared[i as usize]).collect();
+        let mut slots = vec![0u32; order.len()];
+        for (slot, &i) in order.iter().enumerate() {
+            slots[i as usize] = slot as u32;
+        }
         Ok(SurfaceField {
             bvh,
             tris,
+            slots,
             faces,
             face_normals,
             edge_normals,
@@ -98,7 +104,7 @@ impl SurfaceField {
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         self.bvh.memory_bytes()
-            + self.tris.len() * size_of::<Triangle>()
+            + self.tris.len() * (size_of::<Triangle>() + 4)
             + self.faces.len() * (12 + 24 + 72)
             + self.vertex_normals.len() * 24
     }
@@ -128,6 +134,28 @@ impl SurfaceField {
     }
 }
 
+/// The closest triangle found so far.
+struct Best {
+    d2: f64,
+    c: [f64; 3],
+    f: Feature,
+    id: u32,
+}
+
+impl Best {
+    /// Examines triangle `t`; returns the new pruning bound (`bound` when `t` is not closer).
+    #[inline(always)]
+    fn test(&mut self, t: &Triangle, x: [f64; 3], bound: f64) -> f64 {
+        let (c, f) = t.closest(x);
+        let d2 = dist2(x, c);
+        if d2 < self.d2 || (d2 == self.d2 && t.id < self.id) {
+            *self = Best { d2, c, f, id: t.id };
+            return d2 * SLACK;
+        }
+        bound
+    }
+}
+
 #[inline(always)]
 fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
     let d = sub(a, b);
@@ -137,28 +165,23 @@ fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
 impl DistanceField for SurfaceField {
     #[inline]
     fn query(&self, x: [f64; 3]) -> Hit {
+        self.query_near(x, usize::MAX)
+    }
+
+    #[inline]
+    fn query_near(&self, x: [f64; 3], hint: usize) -> Hit {
         if !(x[0].is_finite() && x[1].is_finite() && x[2].is_finite()) {
             return Hit { distance: f64::NAN, closest: x, gradient: [0.0; 3], index: 0 };
         }
-        let mut best_d2 = f64::INFINITY;
-        let mut best_c = [0.0; 3];
-        let mut best_f = Feature::Face;
-        let mut best_id = u32::MAX;
-        self.bvh.nearest(x, f64::INFINITY, |slot, bound| {
-            let t = &self.tris[slot];
-            let (c, f) = t.closest(x);
-            let d2 = dist2(x, c);
-            let id = t.id;
-            if d2 < best_d2 || (d2 == best_d2 && id < best_id) {
-                best_d2 = d2;
-                best_c = c;
-                best_f = f;
-                best_id = id;
-                return d2 * SLACK;
-            }
-            bound
-        });
-        self.finish(x, best_d2, best_c, best_id as usize, best_f)
+        let mut best = Best { d2: f64::INFINITY, c: [0.0; 3], f: Feature::Face, id: u32::MAX };
+        // The hint's triangle first: its distance bounds the search from the start. Every triangle
+        // within the bound is still examined, so the result does not depend on the hint.
+        let bound = match self.slots.get(hint) {
+            Some(&slot) => best.test(&self.tris[slot as usize], x, f64::INFINITY),
+            None => f64::INFINITY,
+        };
+        self.bvh.nearest(x, bound, |slot, bound| best.test(&self.tris[slot], x, bound));
+        self.finish(x, best.d2, best.c, best.id as usize, best.f)
     }
 
     fn query_batch(&self, xs: &[[f64; 3]], out: &mut [Hit]) {

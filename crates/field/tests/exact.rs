@@ -100,6 +100,10 @@ proptest! {
             // The accelerated search and the crate's own brute force agree bit for bit on the distance.
             let (d2, _, _) = field.brute_force(q);
             prop_assert_eq!(hit.distance.abs(), d2.sqrt());
+            // Starting from any triangle (or none) gives the same hit, bit for bit.
+            for hint in [0, hit.index, s.triangles.len() - 1, usize::MAX] {
+                prop_assert_eq!(field.query_near(q, hint), hit);
+            }
         }
     }
 
@@ -332,5 +336,28 @@ fn non_finite_queries_give_nan_without_panicking() {
         }
         let batch = field.query_vec(&[[f64::NAN; 3], [1.0, 2.0, 3.0]]);
         assert!(batch[0].distance.is_nan() && batch[1].distance.is_finite());
+    }
+}
+
+#[test]
+fn huge_and_tiny_coordinates_match_brute_force() {
+    // The search bounds distances in f32: far queries, huge surfaces and tiny triangles must still
+    // give exactly the brute-force answer.
+    for scale in [1e-20, 1e-6, 1.0, 1e6, 1e20, 1e35] {
+        let mut s = sphere([0.3, -0.2, 0.1], 1.0, 12, 24);
+        s.vertices.iter_mut().for_each(|v| *v = v.map(|x| scale * x));
+        let field = SurfaceField::new(&s).unwrap();
+        for q in
+            [[0.0, 0.0, 0.0], [1.2, 0.1, -0.3], [1e3, -2e3, 5e2], [3e30, 1.0, -1.0], [-1e300, 0.0, 1e300]]
+        {
+            let q = q.map(|x| x * scale.min(1.0));
+            let hit = field.query(q);
+            let (d2, c, t) = field.brute_force(q);
+            assert_eq!(
+                (hit.distance.abs(), hit.closest, hit.index),
+                (d2.sqrt(), c, t),
+                "scale {scale}, {q:?}"
+            );
+        }
     }
 }
