@@ -59,63 +59,91 @@ fn table(kind: CellType) -> &'static Table {
     })
 }
 
-/// Lagrange → Bernstein in place (`b1 = 2 f(1/2) - (f0 + f1)/2` along each quadratic direction).
-fn forward(kind: CellType, v: &mut [f64]) {
-    let mut line = |a: usize, h: usize, c: usize| v[h] = 2.0 * v[h] - 0.5 * (v[a] + v[c]);
+/// The lines `(start, stride)` of a degree-2 grid along which the 1-D transform runs.
+const HEX_LINES: [(usize, usize); 27] = {
+    let mut out = [(0, 0); 27];
+    let mut n = 0;
+    let strides = [1, 3, 9];
+    let mut a = 0;
+    while a < 3 {
+        let stride = strides[a];
+        let mut b = 0;
+        while b < 27 {
+            if (b / stride) % 3 == 0 {
+                out[n] = (b, stride);
+                n += 1;
+            }
+            b += 1;
+        }
+        a += 1;
+    }
+    out
+};
+const QUAD_LINES: [(usize, usize); 6] = [(0, 1), (3, 1), (6, 1), (0, 3), (1, 3), (2, 3)];
+const WEDGE_LINES: [(usize, usize); 3] = [(0, 1), (3, 1), (6, 1)];
+
+fn lines(kind: CellType) -> &'static [(usize, usize)] {
     match kind {
-        CellType::Hex8 => {
-            for stride in [1, 3, 9] {
-                for base in (0..27).filter(|b| (b / stride) % 3 == 0) {
-                    line(base, base + stride, base + 2 * stride);
-                }
-            }
-        }
-        CellType::Pyramid5 => {
-            for stride in [1, 3] {
-                for base in (0..9).filter(|b| (b / stride) % 3 == 0) {
-                    line(base, base + stride, base + 2 * stride);
-                }
-            }
-        }
-        CellType::Wedge6 => {
-            for tri in 0..3 {
-                line(3 * tri, 3 * tri + 1, 3 * tri + 2);
-            }
-        }
-        _ => {}
+        CellType::Hex8 => &HEX_LINES,
+        CellType::Pyramid5 => &QUAD_LINES,
+        CellType::Wedge6 => &WEDGE_LINES,
+        _ => &[],
     }
 }
 
-/// The transpose of [`forward`], in place.
-fn adjoint(kind: CellType, v: &mut [f64]) {
-    let mut line = |a: usize, h: usize, c: usize| {
-        let g = v[h];
-        v[a] -= 0.5 * g;
-        v[c] -= 0.5 * g;
-        v[h] = 2.0 * g;
-    };
-    match kind {
-        CellType::Hex8 => {
-            for stride in [9, 3, 1] {
-                for base in (0..27).filter(|b| (b / stride) % 3 == 0) {
-                    line(base, base + stride, base + 2 * stride);
-                }
-            }
-        }
-        CellType::Pyramid5 => {
-            for stride in [3, 1] {
-                for base in (0..9).filter(|b| (b / stride) % 3 == 0) {
-                    line(base, base + stride, base + 2 * stride);
-                }
-            }
-        }
-        CellType::Wedge6 => {
-            for tri in 0..3 {
-                line(3 * tri, 3 * tri + 1, 3 * tri + 2);
-            }
-        }
-        _ => {}
+/// Lagrange → Bernstein in place (`b1 = 2 f(1/2) - (f0 + f1)/2` along each quadratic direction).
+fn forward(kind: CellType, v: &mut [f64]) {
+    for &(a, st) in lines(kind) {
+        v[a + st] = 2.0 * v[a + st] - 0.5 * (v[a] + v[a + 2 * st]);
     }
+}
+
+/// The transpose of [`forward`], in place (the 1-D steps commute, so their order does not matter).
+fn adjoint(kind: CellType, v: &mut [f64]) {
+    for &(a, st) in lines(kind) {
+        let g = v[a + st];
+        v[a] -= 0.5 * g;
+        v[a + 2 * st] -= 0.5 * g;
+        v[a + st] = 2.0 * g;
+    }
+}
+
+/// For a hex8: `(dx/dr, dx/ds, dx/dt)` at the 27 points `(i, j, k) / 2`, index `i + 3j + 9k`
+/// (the edge vectors interpolated bilinearly over the other two directions).
+#[inline]
+fn hex_columns(x: &[[f64; 3]]) -> [[[f64; 3]; 3]; 27] {
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let avg = |a: [f64; 3], b: [f64; 3]| [(a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5, (a[2] + b[2]) * 0.5];
+    // Values on a 3x3 grid (index a + 3b) of two directions from the four edge vectors.
+    let field = |e00: [f64; 3], e10: [f64; 3], e01: [f64; 3], e11: [f64; 3]| {
+        let (m0, m1) = (avg(e00, e10), avg(e01, e11));
+        let (n0, n1, mm) = (avg(e00, e01), avg(e10, e11), avg(m0, m1));
+        [e00, m0, e10, n0, mm, n1, e01, m1, e11]
+    };
+    let xr = field(sub(x[1], x[0]), sub(x[2], x[3]), sub(x[5], x[4]), sub(x[6], x[7]));
+    let xs = field(sub(x[3], x[0]), sub(x[2], x[1]), sub(x[7], x[4]), sub(x[6], x[5]));
+    let xt = field(sub(x[4], x[0]), sub(x[5], x[1]), sub(x[7], x[3]), sub(x[6], x[2]));
+    let mut out = [[[0.0; 3]; 3]; 27];
+    for k in 0..3 {
+        for j in 0..3 {
+            for i in 0..3 {
+                out[i + 3 * j + 9 * k] = [xr[j + 3 * k], xs[i + 3 * k], xt[i + 3 * j]];
+            }
+        }
+    }
+    out
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// detJ and `d detJ / d J[a][b]` (stored `[a][b]`) from the columns of J.
+#[inline(always)]
+fn det_cof_columns(c: &[[f64; 3]; 3]) -> (f64, [[f64; 3]; 3]) {
+    let (k0, k1, k2) = (cross(c[1], c[2]), cross(c[2], c[0]), cross(c[0], c[1]));
+    let d = c[0][0] * k0[0] + c[0][1] * k0[1] + c[0][2] * k0[2];
+    (d, [[k0[0], k1[0], k2[0]], [k0[1], k1[1], k2[1]], [k0[2], k1[2], k2[2]]])
 }
 
 /// J (rows x, y, z; columns r, s, t) at Lagrange point `p`.
@@ -162,8 +190,17 @@ pub(crate) fn coefficient_count(kind: CellType) -> usize {
 /// The Bernstein coefficients of detJ into `out`; returns their count.
 pub(crate) fn coefficients(kind: CellType, xyz: &[[f64; 3]], out: &mut [f64; MAX_POINTS]) -> usize {
     let t = table(kind);
-    for (p, o) in out[..t.points].iter_mut().enumerate() {
-        *o = det_cof(&jacobian(t, p, xyz)).0;
+    if kind == CellType::Hex8 {
+        let cols = hex_columns(xyz);
+        for (o, c) in out.iter_mut().zip(&cols) {
+            *o = c[0][0] * (c[1][1] * c[2][2] - c[1][2] * c[2][1])
+                + c[0][1] * (c[1][2] * c[2][0] - c[1][0] * c[2][2])
+                + c[0][2] * (c[1][0] * c[2][1] - c[1][1] * c[2][0]);
+        }
+    } else {
+        for (p, o) in out[..t.points].iter_mut().enumerate() {
+            *o = det_cof(&jacobian(t, p, xyz)).0;
+        }
     }
     forward(kind, &mut out[..t.points]);
     t.points
@@ -181,10 +218,15 @@ pub(crate) fn accumulate(
     let t = table(kind);
     let mut cof = [[[0.0; 3]; 3]; MAX_POINTS];
     let mut b = [0.0; MAX_POINTS];
-    for p in 0..t.points {
-        let (d, c) = det_cof(&jacobian(t, p, xyz));
-        b[p] = d;
-        cof[p] = c;
+    if kind == CellType::Hex8 {
+        let cols = hex_columns(xyz);
+        for p in 0..27 {
+            (b[p], cof[p]) = det_cof_columns(&cols[p]);
+        }
+    } else {
+        for p in 0..t.points {
+            (b[p], cof[p]) = det_cof(&jacobian(t, p, xyz));
+        }
     }
     forward(kind, &mut b[..t.points]);
     let mut sum = 0.0;
@@ -246,7 +288,8 @@ mod tests {
             let (sum, min) = accumulate(kind, &x, |b| (b * b * b + 2.0 * b, 3.0 * b * b + 2.0), &mut g);
             let want_sum: f64 = want.iter().map(|b| b * b * b + 2.0 * b).sum();
             assert!((sum - want_sum).abs() < 1e-10 * (1.0 + want_sum.abs()), "{kind}");
-            assert_eq!(min, want.iter().copied().fold(f64::INFINITY, f64::min));
+            let want_min = want.iter().copied().fold(f64::INFINITY, f64::min);
+            assert!((min - want_min).abs() < 1e-12 * (1.0 + want_min.abs()), "{kind}: {min} vs {want_min}");
             for (j, gj) in g.iter().enumerate() {
                 for a in 0..3 {
                     let w: f64 = want.iter().zip(&wg).map(|(b, gb)| (3.0 * b * b + 2.0) * gb[j][a]).sum();

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use meshmatch_mesh::MAX_NODES;
 
 use crate::corner_tets::{add, mean_edge, norm, scale, sub};
-use crate::setup::{Setup, element_state};
+use crate::setup::{Setup, element_state, states};
 use crate::{Error, Params, Regularized, Strategy, validity};
 
 /// First step, as a fraction of the local edge length.
@@ -109,7 +109,9 @@ pub(crate) fn run(setup: &Setup, params: &Params) -> Result<Regularized, Error> 
         current = next;
     }
     let touched_list: Vec<usize> = (0..mesh.n_cells()).filter(|&e| touched[e]).collect();
-    let (mut report, invalid) = setup.report(Strategy::Paper, &points, &touched_list, params.min_quality);
+    let after = states(mesh, &points, &touched_list);
+    let (mut report, invalid) =
+        setup.report(Strategy::Paper, &points, &touched_list, after, params.min_quality);
     report.iterations = iterations;
     report.solver_iterations = iterations;
     report.region_elements = touched_list.len();

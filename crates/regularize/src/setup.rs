@@ -126,15 +126,15 @@ impl<'a> Setup<'a> {
     }
 
     /// The report of a run that ended at `points`, with `touched` the
-    /// elements that may have changed.
+    /// elements that may have changed and `after` their states there.
     pub(crate) fn report(
         &self,
         strategy: Strategy,
         points: &[[f64; 3]],
         touched: &[usize],
+        after: Vec<ElementState>,
         min_quality: f64,
     ) -> (Report, Vec<usize>) {
-        let after = states(self.mesh, points, touched);
         let mut state: Vec<ElementState> = self.before.clone();
         for (&e, s) in touched.iter().zip(after) {
             state[e] = s;

@@ -11,7 +11,7 @@ use crate::corner_tets::{ideal_shape, mean_edge};
 use crate::energy::{RestElement, chi, element_energy, min_bernstein, min_det};
 use crate::lbfgs::{LbfgsParams, minimize_until};
 use crate::region::{Component, clusters, colour, components, grow};
-use crate::setup::{ElementState, Setup, state_of, states};
+use crate::setup::{ElementState, Setup, state_of};
 use crate::{Error, Params, Regularized, Strategy};
 
 /// Largest number of ε rounds per solve.
@@ -34,6 +34,10 @@ pub(crate) fn run(setup: &Setup, rest: Option<&[[f64; 3]]>, params: &Params) -> 
     let mesh = setup.mesh;
     let mut points = mesh.points.clone();
     let mut touched = vec![false; mesh.n_cells()];
+    // Current states of the elements that changed (the others are as before).
+    let mut changed: HashMap<usize, ElementState> = HashMap::default();
+    let state =
+        |changed: &HashMap<usize, ElementState>, e: usize| *changed.get(&e).unwrap_or(&setup.before[e]);
     let mut iterations = 0;
     let mut solver_iterations = 0;
     let target = params.min_quality;
@@ -44,23 +48,28 @@ pub(crate) fn run(setup: &Setup, rest: Option<&[[f64; 3]]>, params: &Params) -> 
             break;
         }
         iterations += 1;
-        let pass =
-            solve_clusters(setup, rest, &bad, rings, &mut points, &mut touched, Goal::Validity, target);
+        let pass = solve_clusters(
+            setup,
+            rest,
+            &bad,
+            rings,
+            &mut points,
+            &mut touched,
+            &mut changed,
+            Goal::Validity,
+            target,
+        );
         solver_iterations += pass.iterations;
-        let after = states(mesh, &points, &pass.region);
-        bad = pass.region.iter().zip(&after).filter(|(_, s)| !s.valid).map(|(&e, _)| e).collect();
+        bad = pass.region.iter().copied().filter(|&e| !state(&changed, e).valid).collect();
         rings *= 2;
     }
     if bad.is_empty() {
         // Quality targets: elements below the target among those the matching
         // damaged (invalid before) or the repair moved, so the cost stays
         // proportional to the damage; the atlas's own poor elements are kept.
-        let candidates: Vec<usize> =
-            (0..mesh.n_cells()).filter(|&e| touched[e] || !setup.before[e].valid).collect();
-        let cand = states(mesh, &points, &candidates);
-        let mut low: Vec<usize> =
-            candidates.iter().zip(&cand).filter(|(_, s)| s.quality < target).map(|(&e, _)| e).collect();
-
+        let mut low: Vec<usize> = (0..mesh.n_cells())
+            .filter(|&e| (touched[e] || !setup.before[e].valid) && state(&changed, e).quality < target)
+            .collect();
         for _ in 0..QUALITY_PASSES {
             if low.is_empty() {
                 break;
@@ -73,19 +82,21 @@ pub(crate) fn run(setup: &Setup, rest: Option<&[[f64; 3]]>, params: &Params) -> 
                 params.rings.max(1),
                 &mut points,
                 &mut touched,
+                &mut changed,
                 Goal::Quality,
                 target,
             );
             solver_iterations += pass.iterations;
-            let after = states(mesh, &points, &low);
-            low = low.iter().zip(&after).filter(|(_, s)| s.quality < target).map(|(&e, _)| e).collect();
+            low.retain(|&e| state(&changed, e).quality < target);
             if !pass.improved {
                 break;
             }
         }
     }
     let touched_list: Vec<usize> = (0..mesh.n_cells()).filter(|&e| touched[e]).collect();
-    let (mut report, invalid) = setup.report(Strategy::Untangle, &points, &touched_list, params.min_quality);
+    let after: Vec<ElementState> = touched_list.iter().map(|&e| state(&changed, e)).collect();
+    let (mut report, invalid) =
+        setup.report(Strategy::Untangle, &points, &touched_list, after, params.min_quality);
     report.iterations = iterations;
     report.solver_iterations = solver_iterations;
     report.region_elements = touched_list.len();
@@ -129,6 +140,7 @@ fn solve_clusters(
     rings: usize,
     points: &mut [[f64; 3]],
     touched: &mut [bool],
+    changed: &mut HashMap<usize, ElementState>,
     goal: Goal,
     target: f64,
 ) -> Pass {
@@ -170,8 +182,9 @@ fn solve_clusters(
                 for (&node, p) in comp.free.iter().zip(solved.positions) {
                     points[node] = p;
                 }
-                for &e in &comp.elements {
+                for (&e, st) in comp.elements.iter().zip(solved.states) {
                     touched[e] = true;
+                    changed.insert(e, st);
                 }
             }
         }
@@ -185,6 +198,8 @@ fn solve_clusters(
 /// The outcome of one component's solve.
 struct Solved {
     positions: Vec<[f64; 3]>,
+    /// States of the component's elements at `positions`.
+    states: Vec<ElementState>,
     iterations: usize,
     keep: bool,
 }
@@ -255,12 +270,15 @@ impl Problem {
     }
 
     /// Validity and quality of the elements at free-node positions `pos`.
-    fn judge(&self, pos: &[[f64; 3]]) -> Judgement {
+    fn judge(&self, pos: &[[f64; 3]]) -> (Judgement, Vec<ElementState>) {
         let mut xyz = [[0.0; 3]; MAX_NODES];
-        self.summarise(self.rest.iter().enumerate().map(|(k, rest)| {
-            let n = self.element_xyz(k, pos, &mut xyz);
-            state_of(rest.kind, &xyz[..n])
-        }))
+        let states: Vec<ElementState> = (0..self.rest.len())
+            .map(|k| {
+                let n = self.element_xyz(k, pos, &mut xyz);
+                state_of(self.rest[k].kind, &xyz[..n])
+            })
+            .collect();
+        (self.summarise(states.iter().copied()), states)
     }
 
     /// The judgement of the elements' states (in element order).
@@ -475,7 +493,7 @@ fn solve_component(
     let (mut p_buf, mut g_buf) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
     // Iterations since every element was first seen valid (validity phase).
     let valid_since: Cell<Option<usize>> = Cell::new(None);
-    let done: Cell<Option<Judgement>> = Cell::new(None);
+    let done: Cell<Option<(Judgement, Vec<ElementState>)>> = Cell::new(None);
     for _ in 0..MAX_ROUNDS {
         // (energy, min det) at the round's start and at the last accepted point.
         let first: Cell<Option<(f64, f64)>> = Cell::new(None);
@@ -501,7 +519,7 @@ fn solve_component(
                 if last.get().1 <= 0.0 {
                     return false;
                 }
-                let j = problem.judge(&p_ref.borrow());
+                let (j, st) = problem.judge(&p_ref.borrow());
                 if j.invalid > 0 {
                     return false;
                 }
@@ -510,7 +528,7 @@ fn solve_component(
                 let stop =
                     j.floors_met || (goal == Goal::Validity && its + step.get() >= since + VALID_EXTRA);
                 if stop {
-                    done.set(Some(j));
+                    done.set(Some((j, st)));
                 }
                 stop
             },
@@ -535,7 +553,7 @@ fn solve_component(
     }
     problem.positions(&x, &mut pos);
     // Judge the result on the real validity test (done when the stop test judged these positions).
-    let end = done.into_inner().unwrap_or_else(|| problem.judge(&pos));
+    let (end, end_states) = done.into_inner().unwrap_or_else(|| problem.judge(&pos));
     let keep = match goal {
         Goal::Validity => {
             end.invalid < start.invalid
@@ -543,5 +561,5 @@ fn solve_component(
         }
         Goal::Quality => end.invalid == 0 && end.seeds_min > start.seeds_min && end.others_ok,
     };
-    Solved { positions: pos, iterations: its, keep }
+    Solved { positions: pos, iterations: its, keep, states: end_states }
 }
