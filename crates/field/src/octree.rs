@@ -199,13 +199,13 @@ fn error_estimate(cell: &Cell, h: f64) -> f64 {
 impl Builder<'_> {
     /// The exact sample at lattice position `key`, queried once however many cells need it; its
     /// position depends on `key` only, so the result does not depend on which cell asks first.
-    fn sample(&self, key: [u32; 3], queries: &mut usize) -> Sample {
+    fn sample(&self, key: [u32; 3], hint: u32, queries: &mut usize) -> Sample {
         let lock = || self.cache.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(s) = lock().get(&key) {
             return *s;
         }
         let x = [0, 1, 2].map(|k| self.root[k] + self.unit * key[k] as f64);
-        let s: Sample = self.field.query(x).into();
+        let s: Sample = self.field.query_near(x, hint as usize).into();
         if lock().insert(key, s).is_none() {
             *queries += 1;
         }
@@ -246,7 +246,7 @@ impl Builder<'_> {
                         lattice[l] = cell.corners[i / 2 + j + 2 * k];
                     } else if l != 13 {
                         let key = [q[0] + half * i as u32, q[1] + half * j as u32, q[2] + half * k as u32];
-                        lattice[l] = self.sample(key, &mut queries);
+                        lattice[l] = self.sample(key, cell.centre.index, &mut queries);
                     }
                 }
             }
@@ -264,7 +264,7 @@ impl Builder<'_> {
                 origin[1] + 0.5 * h * oy as f64,
                 origin[2] + 0.5 * h * oz as f64,
             ];
-            let centre = self.field.query(o.map(|c| c + 0.25 * h)).into();
+            let centre = self.field.query_near(o.map(|c| c + 0.25 * h), cell.centre.index as usize).into();
             out.queries += 1;
             let qc = [q[0] + half * ox as u32, q[1] + half * oy as u32, q[2] + half * oz as u32];
             let entry = self.build(o, qc, 0.5 * h, depth + 1, &Cell { corners, centre }, out);
