@@ -10,7 +10,9 @@
 mod support;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use meshmatch_regularize::{Params, Strategy, regularize};
+use meshmatch_mesh::certify::CertifyParams;
+use meshmatch_mesh::quality::mesh_quality;
+use meshmatch_regularize::{Params, Strategy, regularize, regularize_with_quality};
 use support::{Fill, block, kick_block, warp};
 
 fn bench_face_size(c: &mut Criterion) {
@@ -39,6 +41,10 @@ fn bench_million(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("clean_scan_only", |b| b.iter(|| regularize(&clean, &params).map(|o| o.report)));
     group.bench_function("untangle_1pct", |b| b.iter(|| regularize(&damaged, &params).map(|o| o.report)));
+    let known = mesh_quality(&damaged, &damaged.points, &CertifyParams::default()).expect("valid mesh");
+    group.bench_function("untangle_1pct_quality_known", |b| {
+        b.iter(|| regularize_with_quality(&damaged, None, Some(&known), &params).map(|o| o.report))
+    });
     group.finish();
 }
 
@@ -52,6 +58,10 @@ fn bench_scaling(c: &mut Criterion) {
         eprintln!("hex block: {} elements, {} irregular", mesh.n_cells(), irregular);
         group.bench_function(format!("hex_{}k", mesh.n_cells() / 1000), |b| {
             b.iter(|| regularize(&mesh, &params).map(|o| o.report))
+        });
+        let known = mesh_quality(&mesh, &mesh.points, &CertifyParams::default()).expect("valid mesh");
+        group.bench_function(format!("hex_{}k_quality_known", mesh.n_cells() / 1000), |b| {
+            b.iter(|| regularize_with_quality(&mesh, None, Some(&known), &params).map(|o| o.report))
         });
     }
     group.finish();

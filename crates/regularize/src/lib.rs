@@ -56,6 +56,7 @@ pub use params::{Params, Strategy, SurfaceNodes};
 pub use report::{Regularized, Report};
 
 use meshmatch_mesh::Mesh;
+use meshmatch_mesh::quality::ElementQuality;
 
 /// Regularises `mesh` with `params`; the mesh's points are the matched positions.
 pub fn regularize(mesh: &Mesh, params: &Params) -> Result<Regularized, Error> {
@@ -67,6 +68,19 @@ pub fn regularize(mesh: &Mesh, params: &Params) -> Result<Regularized, Error> {
 pub fn regularize_with_rest(
     mesh: &Mesh,
     rest: Option<&[[f64; 3]]>,
+    params: &Params,
+) -> Result<Regularized, Error> {
+    regularize_with_quality(mesh, rest, None, params)
+}
+
+/// As [`regularize_with_rest`], with the quality of every element at the
+/// mesh's points already known (`meshmatch_mesh::quality::mesh_quality` with
+/// default certify parameters), so the whole-mesh certification scan is not
+/// repeated and the cost follows the damage.
+pub fn regularize_with_quality(
+    mesh: &Mesh,
+    rest: Option<&[[f64; 3]]>,
+    quality: Option<&[ElementQuality]>,
     params: &Params,
 ) -> Result<Regularized, Error> {
     if let Some(r) = rest {
@@ -81,7 +95,7 @@ pub fn regularize_with_rest(
             return Err(Error::Param(format!("rest position of node {node} is not finite: {:?}", r[node])));
         }
     }
-    let setup = setup::Setup::new(mesh, params)?;
+    let setup = setup::Setup::new(mesh, params, quality)?;
     match params.strategy {
         Strategy::Paper => paper::run(&setup, params),
         Strategy::Untangle => untangle::run(&setup, rest, params),

@@ -1,6 +1,8 @@
 //! What both strategies share: surface nodes, the radius, whole-mesh scans
 //! and the final report.
 
+use meshmatch_mesh::certify::Validity;
+use meshmatch_mesh::quality::ElementQuality;
 use meshmatch_mesh::{CellType, MAX_NODES, Mesh};
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -59,7 +61,11 @@ pub(crate) struct Setup<'a> {
 
 impl<'a> Setup<'a> {
     /// Checks the mesh and parameters and scans every element.
-    pub(crate) fn new(mesh: &'a Mesh, params: &Params) -> Result<Self, Error> {
+    pub(crate) fn new(
+        mesh: &'a Mesh,
+        params: &Params,
+        known: Option<&[ElementQuality]>,
+    ) -> Result<Self, Error> {
         mesh.validate()?;
         for (element, kind) in mesh.cell_types.iter().enumerate() {
             if !kind.is_linear() {
@@ -95,8 +101,31 @@ impl<'a> Setup<'a> {
                 0.25 * sum / mesh.n_cells() as f64
             }
         };
-        let all: Vec<usize> = (0..mesh.n_cells()).collect();
-        let before = states(mesh, &mesh.points, &all);
+        let before = match known {
+            Some(q) if q.len() != mesh.n_cells() => {
+                return Err(Error::Param(format!(
+                    "element quality: expected {} (one per element), found {}",
+                    mesh.n_cells(),
+                    q.len()
+                )));
+            }
+            Some(q) => q
+                .par_iter()
+                .with_min_len(4096)
+                .map(|q| {
+                    let irregular = q.is_irregular();
+                    ElementState {
+                        irregular,
+                        valid: !irregular && q.certified == Validity::Valid,
+                        quality: q.scaled_jacobian,
+                    }
+                })
+                .collect(),
+            None => {
+                let all: Vec<usize> = (0..mesh.n_cells()).collect();
+                states(mesh, &mesh.points, &all)
+            }
+        };
         let boundary = if surface_mask.is_none() {
             (0..mesh.n_points()).map(|_| AtomicU8::new(0)).collect()
         } else {

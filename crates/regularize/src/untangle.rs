@@ -43,7 +43,7 @@ pub(crate) fn run(setup: &Setup, rest: Option<&[[f64; 3]]>, params: &Params) -> 
     let target = params.min_quality;
     let mut bad: Vec<usize> = (0..mesh.n_cells()).filter(|&e| !setup.before[e].valid).collect();
     let mut rings = params.rings.max(1);
-    for _ in 0..MAX_ATTEMPTS {
+    for attempt in 0..MAX_ATTEMPTS {
         if bad.is_empty() {
             break;
         }
@@ -57,6 +57,7 @@ pub(crate) fn run(setup: &Setup, rest: Option<&[[f64; 3]]>, params: &Params) -> 
             &mut touched,
             &mut changed,
             Goal::Validity,
+            attempt > 0,
             target,
         );
         solver_iterations += pass.iterations;
@@ -84,6 +85,7 @@ pub(crate) fn run(setup: &Setup, rest: Option<&[[f64; 3]]>, params: &Params) -> 
                 &mut touched,
                 &mut changed,
                 Goal::Quality,
+                false,
                 target,
             );
             solver_iterations += pass.iterations;
@@ -132,6 +134,9 @@ struct Pass {
 /// cluster never carries damage it cannot reach), and solves the clusters
 /// colour by colour: clusters of one colour share no element, so they are
 /// independent and solved in parallel, applied in order (deterministic).
+/// `joint` solves all seeds as one region instead (split only into
+/// independent components), for damage that neighbouring clusters must
+/// repair together.
 #[allow(clippy::too_many_arguments)]
 fn solve_clusters(
     setup: &Setup,
@@ -142,17 +147,24 @@ fn solve_clusters(
     touched: &mut [bool],
     changed: &mut HashMap<usize, ElementState>,
     goal: Goal,
+    joint: bool,
     target: f64,
 ) -> Pass {
     let mesh = setup.mesh;
-    let clusters = clusters(mesh, &setup.adj, seeds);
+    let clusters = if joint {
+        let mut all = seeds.to_vec();
+        all.sort_unstable();
+        vec![all]
+    } else {
+        clusters(mesh, &setup.adj, seeds)
+    };
     let seed_set: HashSet<usize> = seeds.iter().copied().collect();
     let regions: Vec<Vec<usize>> = clusters
         .par_iter()
         .map(|c| {
             let own: HashSet<usize> = c.iter().copied().collect();
             grow(mesh, &setup.adj, c, rings, |e| {
-                goal == Goal::Validity && seed_set.contains(&e) && !own.contains(&e)
+                !joint && goal == Goal::Validity && seed_set.contains(&e) && !own.contains(&e)
             })
         })
         .collect();

@@ -3,8 +3,8 @@
 
 mod support;
 
-use meshmatch_mesh::{MAX_NODES, Mesh, certify, jacobian};
-use meshmatch_regularize::{Error, Params, Regularized, Strategy, regularize};
+use meshmatch_mesh::{MAX_NODES, Mesh, certify, jacobian, quality};
+use meshmatch_regularize::{Error, Params, Regularized, Strategy, regularize, regularize_with_quality};
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 use support::{Fill, block, boundary_nodes, count_irregular, invert, warp};
@@ -85,6 +85,11 @@ proptest! {
         // Deterministic: a second run gives the same bits.
         let again = regularize(&mesh, &params).unwrap();
         prop_assert_eq!(&again.points, &out.points);
+        // Given the element quality the pipeline already has, the same result.
+        let known = quality::mesh_quality(&mesh, &mesh.points, &certify::CertifyParams::default()).unwrap();
+        let with = regularize_with_quality(&mesh, None, Some(&known), &params).unwrap();
+        prop_assert_eq!(&with.points, &out.points);
+        prop_assert_eq!(&with.report, &out.report);
     }
 }
 
@@ -160,4 +165,25 @@ fn paper_success_rate_and_invariants() {
     // Recorded, not hidden: the rate is printed; it must not be zero for the
     // method to count as implemented.
     assert!(ok > 0, "paper never succeeded");
+}
+
+/// A generated case `untangle` does not repair with the default surface
+/// radius (found by the property test in session 3; the session-2 code failed
+/// it the same way): three tets at the boundary of a tet block with 8%
+/// inverted, surface nodes kicked inward 1.0-1.3 edge lengths while they may
+/// move only a quarter of one. With r = 0.5 or 1.0 it is repaired (checked
+/// here), so the radius, not the solver, may be what blocks it; not proved.
+#[test]
+#[ignore = "known failing (issue 6): untangle leaves 3 tets of a generated tet block invalid"]
+fn known_failing_untangle_repairs_the_tet_block_with_inward_surface_kicks() {
+    let mesh =
+        case(Fill::Tet, dims(Fill::Tet), 0.0, 0.081_712_670_242_928_08, true, 13_621_255_420_882_155_000);
+    for r in [0.5, 1.0] {
+        let params = Params { surface_radius: Some(r), ..Params::default() };
+        let out = regularize(&mesh, &params).unwrap_or_else(|e| panic!("r = {r}: {e}"));
+        assert_valid(&mesh, &out.points);
+        assert_surface_within(&mesh, &out);
+    }
+    let out = regularize(&mesh, &Params::default()).unwrap();
+    assert_valid(&mesh, &out.points);
 }
