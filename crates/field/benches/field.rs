@@ -12,8 +12,11 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use meshmatch_field::{DistanceField, Hit, OctreeMap, OctreeParams, PointField, SurfaceField};
 
-/// Queries per iteration of the nearest-point group (1 M in the issue; less keeps a loaded machine's run short).
-const QUERIES: usize = 250_000;
+/// Queries per iteration of the nearest-point group: 1 M as in the issue, or `FIELD_BENCH_QUERIES`
+/// (fewer keep a loaded machine's run short).
+fn n_queries() -> usize {
+    std::env::var("FIELD_BENCH_QUERIES").ok().and_then(|q| q.parse().ok()).unwrap_or(1_000_000)
+}
 
 fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap()
@@ -22,10 +25,12 @@ fn pool(threads: usize) -> rayon::ThreadPool {
 fn nearest_point(c: &mut Criterion) {
     let points = common::shell(100_000, 50.0, 1.0, 1);
     // Registration queries: atlas points within a few mm of the patient surface.
-    let queries = common::shell(QUERIES, 50.0, 2.0, 2);
+    let queries = common::shell(n_queries(), 50.0, 2.0, 2);
     let tree = ImmutableKdTree::<f64, 3>::new_from_slice(&points).unwrap();
     let field = PointField::new(points.clone()).unwrap();
     let mut out = vec![Hit::default(); queries.len()];
+    // Each thread count gets its own explicit pool in the same run, so the 1- and 2-thread rows
+    // compare directly (meaningful only on an otherwise idle machine).
     let mut g = c.benchmark_group("nearest_point_100k_points");
     g.sample_size(10).throughput(Throughput::Elements(queries.len() as u64));
     g.bench_function("raw_kiddo_1_thread", |b| {
