@@ -1,9 +1,10 @@
-//! Registration speed: a face-size case (about 2,200 matched nodes, 5 k patient points) and a
-//! femur with 50 k patient points, full schedule against the global stages only (the baseline).
+//! Registration speed: a face-size case (synthetic face, 5 k patient points) and a femur with 50 k
+//! patient points; the full schedule, and the full schedule with the noise-aware stop (patients
+//! have σ = 0.3 mm), against the global stages only (the baseline) in the same run.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use meshmatch_field::PointField;
-use meshmatch_register::{MatchTerm, Options, Stage, register};
+use meshmatch_register::{MatchTerm, Noise, Options, Stage, register};
 use meshmatch_synth::{Deformation, FemurParams, PatientParams, face, femur, sample_patient};
 
 struct Case {
@@ -33,7 +34,7 @@ fn case(mesh: meshmatch_mesh::Mesh, set: &str, n_points: usize) -> Case {
     Case { nodes: mesh.node_sets[set].clone(), atlas: mesh.points, points: patient.vertices, field }
 }
 
-fn run(c: &Case, stages: Option<Vec<Stage>>) -> f64 {
+fn run(c: &Case, stages: Option<Vec<Stage>>, noise: Noise) -> f64 {
     let terms = [MatchTerm {
         nodes: c.nodes.clone(),
         field: &c.field,
@@ -41,7 +42,7 @@ fn run(c: &Case, stages: Option<Vec<Stage>>) -> f64 {
         weight: 1.0,
         sigma: None,
     }];
-    let mut opts = Options::default();
+    let mut opts = Options { noise, ..Options::default() };
     if let Some(s) = stages {
         opts.stages = s;
     }
@@ -64,10 +65,13 @@ fn bench(cr: &mut Criterion) {
     );
     let mut g = cr.benchmark_group("register");
     g.sample_size(10);
-    g.bench_function("face_global_baseline", |b| b.iter(|| run(&face_case, Some(global.clone()))));
-    g.bench_function("face_full", |b| b.iter(|| run(&face_case, None)));
-    g.bench_function("femur50k_global_baseline", |b| b.iter(|| run(&femur_case, Some(global.clone()))));
-    g.bench_function("femur50k_full", |b| b.iter(|| run(&femur_case, None)));
+    let (off, sigma) = (Noise::Off, Noise::Sigma(0.3));
+    g.bench_function("face_global_baseline", |b| b.iter(|| run(&face_case, Some(global.clone()), off)));
+    g.bench_function("face_full", |b| b.iter(|| run(&face_case, None, off)));
+    g.bench_function("face_full_noise_stop", |b| b.iter(|| run(&face_case, None, sigma)));
+    g.bench_function("femur50k_global_baseline", |b| b.iter(|| run(&femur_case, Some(global.clone()), off)));
+    g.bench_function("femur50k_full", |b| b.iter(|| run(&femur_case, None, off)));
+    g.bench_function("femur50k_full_noise_stop", |b| b.iter(|| run(&femur_case, None, sigma)));
     g.finish();
 }
 

@@ -39,9 +39,11 @@
 
 mod align;
 mod error;
+mod fold_samples;
 mod global;
 mod global_fit;
 pub mod levenberg_marquardt;
+mod noise;
 mod octree;
 mod register;
 mod spline;
@@ -52,9 +54,10 @@ mod vec3;
 
 pub use align::umeyama;
 pub use error::Error;
+pub use fold_samples::fold_samples;
 pub use global::{Affine, Quadratic, Rigid, Similarity};
 pub use levenberg_marquardt::{LmOptions, StopReason};
 pub use octree::Octree;
-pub use register::{Init, MatchTerm, Options, Registration, Robust, Stage, StageReport, register};
+pub use register::{Init, MatchTerm, Noise, Options, Registration, Robust, Stage, StageReport, register};
 pub use spline::OctreeSpline;
 pub use transform::{Composite, Transform, apply_to_mesh};

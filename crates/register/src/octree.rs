@@ -81,33 +81,56 @@ impl Octree {
         points: &[[f64; 3]],
         min_points: usize,
     ) -> Result<Octree, Error> {
+        Octree::build_graded(origin, size, points, &vec![depth; points.len()], min_points)
+    }
+
+    /// Builds the octree whose cell at level l is split while it holds at least `min_points` of
+    /// the `points` whose own depth (in `depths`) exceeds l, then 2:1 balanced; the tree's depth is
+    /// the largest of `depths`.
+    pub fn build_graded(
+        origin: [f64; 3],
+        size: f64,
+        points: &[[f64; 3]],
+        depths: &[u32],
+        min_points: usize,
+    ) -> Result<Octree, Error> {
+        let depth = depths.iter().copied().max().unwrap_or(0);
         check_cube(origin, size, depth)?;
+        if depths.len() != points.len() {
+            return Err(Error::Invalid(format!(
+                "octree: {} points but {} depths",
+                points.len(),
+                depths.len()
+            )));
+        }
         let mut tree = Octree::empty(origin, size, depth);
         let res = (1u64 << depth) as f64;
-        let ipts: Vec<[u32; 3]> = points
+        let ipts: Vec<([u32; 3], u32)> = points
             .iter()
-            .filter(|p| p.iter().all(|c| c.is_finite()))
-            .map(|p| {
+            .zip(depths)
+            .filter(|(p, _)| p.iter().all(|c| c.is_finite()))
+            .map(|(p, &d)| {
                 let mut q = [0u32; 3];
                 for c in 0..3 {
                     let u = ((p[c] - origin[c]) / size * res).floor();
                     q[c] = u.clamp(0.0, res - 1.0) as u32;
                 }
-                q
+                (q, d)
             })
             .collect();
         let all: Vec<u32> = (0..ipts.len() as u32).collect();
         let mut stack = vec![(0u32, all)];
         while let Some((node, members)) = stack.pop() {
             let n = tree.nodes[node as usize];
-            if n.level >= depth || members.len() < min_points.max(1) {
+            let deeper: Vec<u32> = members.into_iter().filter(|&m| ipts[m as usize].1 > n.level).collect();
+            if n.level >= depth || deeper.len() < min_points.max(1) {
                 continue;
             }
             let first = tree.split(node as usize);
             let half = 1u32 << (depth - n.level - 1);
             let mut parts: [Vec<u32>; 8] = Default::default();
-            for m in members {
-                let q = ipts[m as usize];
+            for m in deeper {
+                let q = ipts[m as usize].0;
                 let c = (0..3).map(|a| (((q[a] - n.origin[a]) >= half) as usize) << a).sum::<usize>();
                 parts[c].push(m);
             }

@@ -68,6 +68,19 @@ pub enum Stage {
     },
 }
 
+/// The noise level of the patient data, for the discrepancy stop of the spline levels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Noise {
+    /// No noise-aware stop: every spline stage of the schedule runs on the whole octree.
+    Off,
+    /// Estimated per match term from its patient points (local quadric fits).
+    #[default]
+    Auto,
+    /// This σ (patient units; mm in the pipeline) for every match term.
+    Sigma(f64),
+}
+
 /// Robust treatment of the data term.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -116,10 +129,19 @@ pub struct Options {
     pub fold_bound: f64,
     /// Weight of the fold penalty.
     pub fold_weight: f64,
+    /// Points inside the atlas elements where the fold penalty applies (see [`crate::fold_samples`]);
+    /// empty takes every atlas node. Data, not a setting: never read from or written to a file.
+    #[serde(skip)]
+    pub fold_samples: Vec<[f64; 3]>,
     /// A cell is split when it holds at least this many matched atlas nodes.
     pub min_nodes_per_cell: usize,
     /// Rounds of re-estimating the robust inlier set per stage.
     pub robust_rounds: usize,
+    /// Noise of the patient data: with it the spline levels stop once the residuals reach it, and
+    /// each level refines only where they do not (see docs/registration.md).
+    pub noise: Noise,
+    /// τ of the discrepancy stop: done when the robust RMS of d/σ_noise is at most τ.
+    pub discrepancy: f64,
 }
 
 impl Default for Options {
@@ -144,8 +166,11 @@ impl Default for Options {
             bending: 0.0,
             fold_bound: 0.2,
             fold_weight: 10.0,
+            fold_samples: Vec::new(),
             min_nodes_per_cell: 1,
             robust_rounds: 3,
+            noise: Noise::Auto,
+            discrepancy: 1.0,
         }
     }
 }
@@ -186,6 +211,10 @@ pub struct Registration {
     pub transform: Composite,
     /// One report per stage, the initial alignment first.
     pub stages: Vec<StageReport>,
+    /// Noise σ per match term used by the discrepancy stop (empty when it is off).
+    pub noise: Vec<f64>,
+    /// Stages of the schedule the discrepancy stop skipped.
+    pub skipped: Vec<String>,
 }
 
 /// Registers the atlas (all nodes `atlas`; the terms say which are matched) onto the patient data.
@@ -213,7 +242,37 @@ pub fn register(atlas: &[[f64; 3]], terms: &[MatchTerm<'_>], opts: &Options) -> 
     ctx.set_pairs(mdiag * composite.rigid.scale, opts.symmetric_weight)?;
     let mut reports =
         vec![report(&ctx, "init", 0, Vec::new(), StopReason::Nothing, &composite, start, None, None)];
+    let noise = noise_levels(terms, opts)?;
+    // Per matched pair, the depth the octree is refined to around it.
+    let mut pair_depth: Vec<u32> = Vec::new();
+    let mut skipped = Vec::new();
     for &stage in &opts.stages {
+        if let Stage::Spline { depth } = stage
+            && !noise.is_empty()
+        {
+            let refine = refinement(&ctx, &composite, &noise, opts)?;
+            let deeper = match refine {
+                Some(bad) if pair_depth.is_empty() => {
+                    pair_depth = vec![depth; bad.len()];
+                    true
+                }
+                Some(bad) => {
+                    let mut any = false;
+                    for (d, b) in pair_depth.iter_mut().zip(bad) {
+                        if b && *d < depth {
+                            *d = depth;
+                            any = true;
+                        }
+                    }
+                    any
+                }
+                None => false,
+            };
+            if !deeper {
+                skipped.push(stage_name(stage));
+                continue;
+            }
+        }
         let t0 = Instant::now();
         let mut costs = Vec::new();
         let mut iterations = 0;
@@ -227,7 +286,11 @@ pub fn register(atlas: &[[f64; 3]], terms: &[MatchTerm<'_>], opts: &Options) -> 
             Stage::Quadratic => 30,
             Stage::Spline { depth } => {
                 let (origin, size) = cube(lo, hi);
-                let tree = Octree::build(origin, size, depth, &matched, opts.min_nodes_per_cell)?;
+                let tree = if pair_depth.is_empty() {
+                    Octree::build(origin, size, depth, &matched, opts.min_nodes_per_cell)?
+                } else {
+                    Octree::build_graded(origin, size, &matched, &pair_depth, opts.min_nodes_per_cell)?
+                };
                 let spline = match &composite.spline {
                     Some(old) => old.resampled(tree),
                     None => OctreeSpline::zero(tree),
@@ -261,21 +324,80 @@ pub fn register(atlas: &[[f64; 3]], terms: &[MatchTerm<'_>], opts: &Options) -> 
         }
         if let Some(setup) = &setup {
             let s = composite.spline.as_ref().expect("spline stage has a spline");
-            extra = (Some(setup.min_det(s)), Some(s.octree.n_leaves()));
+            extra = (Some(setup.min_det(&composite)), Some(s.octree.n_leaves()));
         }
-        let name = match stage {
-            Stage::Rigid => "rigid".to_string(),
-            Stage::Similarity => "similarity".to_string(),
-            Stage::Affine => "affine".to_string(),
-            Stage::Quadratic => "quadratic".to_string(),
-            Stage::Spline { depth } => format!("spline-{depth}"),
-        };
+        let name = stage_name(stage);
         let mut r = report(&ctx, &name, n_params, costs, stop, &composite, t0, extra.0, extra.1);
         r.iterations = iterations;
         r.inliers = inliers;
         reports.push(r);
     }
-    Ok(Registration { transform: composite, stages: reports })
+    Ok(Registration { transform: composite, stages: reports, noise, skipped })
+}
+
+fn stage_name(stage: Stage) -> String {
+    match stage {
+        Stage::Rigid => "rigid".to_string(),
+        Stage::Similarity => "similarity".to_string(),
+        Stage::Affine => "affine".to_string(),
+        Stage::Quadratic => "quadratic".to_string(),
+        Stage::Spline { depth } => format!("spline-{depth}"),
+    }
+}
+
+/// The noise σ of every match term (empty when the stop is off or no term has an estimate).
+fn noise_levels(terms: &[MatchTerm<'_>], opts: &Options) -> Result<Vec<f64>, Error> {
+    let levels: Vec<Option<f64>> = match opts.noise {
+        Noise::Off => return Ok(Vec::new()),
+        Noise::Sigma(s) if !(s.is_finite() && s > 0.0) => {
+            return Err(Error::Invalid(format!("noise sigma {s} must be finite and > 0")));
+        }
+        Noise::Sigma(s) => vec![Some(s); terms.len()],
+        Noise::Auto => terms.iter().map(|t| crate::noise::estimate_noise(t.patient_points)).collect(),
+    };
+    // A term without an estimate (too few points) takes the largest of the others.
+    let max = levels.iter().flatten().copied().fold(0.0f64, f64::max);
+    if max <= 0.0 {
+        return Ok(Vec::new());
+    }
+    Ok(levels.into_iter().map(|l| l.unwrap_or(max).max(1e-300)).collect())
+}
+
+/// Leaf RMS test of the discrepancy principle. `None` when the robust RMS of d/σ_noise over the
+/// kept pairs is at most τ (the fit has reached the noise: stop); otherwise per pair whether the
+/// leaf of the current spline holding it (the whole domain before the first spline level) has a
+/// mean square of d/σ_noise above τ²·(1 + 2√(2/n)) over its n kept pairs, i.e. above the noise by
+/// more than two standard deviations of a χ²_n/n.
+fn refinement(
+    ctx: &Context<'_>,
+    c: &Composite,
+    noise: &[f64],
+    opts: &Options,
+) -> Result<Option<Vec<bool>>, Error> {
+    let d = ctx.distances(c);
+    let keep = ctx.masks(c, opts.robust)?.data;
+    let z2: Vec<f64> = d.iter().zip(&ctx.pairs).map(|(d, p)| (d / noise[p.term]).powi(2)).collect();
+    let kept: Vec<f64> = z2.iter().zip(&keep).filter(|(_, k)| **k).map(|(z, _)| *z).collect();
+    let tau2 = opts.discrepancy * opts.discrepancy;
+    if kept.is_empty() || kept.iter().sum::<f64>() / (kept.len() as f64) <= tau2 {
+        return Ok(None);
+    }
+    let Some(s) = &c.spline else {
+        return Ok(Some(vec![true; d.len()]));
+    };
+    let leaf: Vec<usize> = ctx.pairs.iter().map(|p| s.octree.locate(ctx.atlas[p.node]).0).collect();
+    let mut sum = vec![(0.0f64, 0usize); s.octree.n_leaves()];
+    for ((&l, &z), &k) in leaf.iter().zip(&z2).zip(&keep) {
+        if k {
+            sum[l].0 += z;
+            sum[l].1 += 1;
+        }
+    }
+    let bad: Vec<bool> = sum
+        .iter()
+        .map(|&(z, n)| n > 0 && z / n as f64 > tau2 * (1.0 + 2.0 * (2.0 / n as f64).sqrt()))
+        .collect();
+    Ok(Some(leaf.iter().map(|&l| bad[l]).collect()))
 }
 
 /// The best principal-axes candidate after short similarity fits of both directions (the
@@ -360,6 +482,7 @@ fn validate(atlas: &[[f64; 3]], terms: &[MatchTerm<'_>], opts: &Options) -> Resu
         ("fold_bound", opts.fold_bound),
         ("fold_weight", opts.fold_weight),
         ("symmetric_weight", opts.symmetric_weight),
+        ("discrepancy", opts.discrepancy),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(Error::Invalid(format!("option {name} = {v} must be finite and >= 0")));

@@ -19,7 +19,8 @@ type Weights = Vec<(u32, f64, [f64; 3])>;
 /// Per spline level: weights of every pair and sample, the sparsity structure and the prior.
 pub(crate) struct SplineSetup {
     pair_w: Vec<Weights>,
-    /// Fold sample points' weights.
+    /// Fold sample points and their weights.
+    sample_points: Vec<[f64; 3]>,
     samples: Vec<Weights>,
     structure: Structure,
     prior: Vec<(u32, u32, f64)>,
@@ -36,20 +37,13 @@ impl SplineSetup {
             w
         };
         let pair_w: Vec<Weights> = ctx.pairs.par_iter().map(|p| weights_at(ctx.atlas[p.node])).collect();
-        let mut samples = Vec::new();
-        if ctx.opts.fold_bound > 0.0 {
-            // The atlas nodes and 8 points inside every leaf (local coordinates 0.2 and 0.8), where
-            // the trilinear det ∇S is near its extremes.
-            let mut pts: Vec<[f64; 3]> = ctx.atlas.to_vec();
-            for l in 0..tree.n_leaves() {
-                let (c, h) = tree.leaf_cell(l);
-                for k in 0..8 {
-                    let off = [0, 1, 2].map(|a| if (k >> a) & 1 == 1 { 0.3 * h } else { -0.3 * h });
-                    pts.push(add(c, off));
-                }
-            }
-            samples = pts.par_iter().map(|&p| weights_at(p)).collect();
-        }
+        // Fold samples: the caller's points inside the atlas elements, else every atlas node.
+        let sample_points: Vec<[f64; 3]> = if ctx.opts.fold_bound > 0.0 {
+            if ctx.opts.fold_samples.is_empty() { ctx.atlas.to_vec() } else { ctx.opts.fold_samples.clone() }
+        } else {
+            Vec::new()
+        };
+        let samples: Vec<Weights> = sample_points.par_iter().map(|&p| weights_at(p)).collect();
         let n_w: f64 = ctx.pairs.iter().map(|p| ctx.terms[p.term].weight).sum();
         let mut prior_map: BTreeMap<(u32, u32), f64> = BTreeMap::new();
         let mut cliques: Vec<Vec<u32>> = Vec::with_capacity(tree.n_leaves());
@@ -86,12 +80,17 @@ impl SplineSetup {
         } else {
             (ctx.opts.fold_weight * n_w / samples.len() as f64).sqrt() / ctx.opts.fold_bound
         };
-        SplineSetup { pair_w, samples, structure, prior, fold_coef }
+        SplineSetup { pair_w, sample_points, samples, structure, prior, fold_coef }
     }
 
-    /// Smallest det ∇S over the fold sample points (+∞ without samples).
-    pub fn min_det(&self, s: &OctreeSpline) -> f64 {
-        self.samples.iter().map(|w| det(&s.jacobian_from(w))).fold(f64::INFINITY, f64::min)
+    /// Smallest det(∇W·∇S) over the fold sample points (+∞ without samples).
+    pub fn min_det(&self, c: &Composite) -> f64 {
+        let s = c.spline.as_ref().expect("spline stage has a spline");
+        self.sample_points
+            .par_iter()
+            .zip(&self.samples)
+            .map(|(&p, w)| fold_det(c, s, p, w).0)
+            .reduce(|| f64::INFINITY, f64::min)
     }
 
     /// Number of sparse rows of the normal equations (3 per free corner).
@@ -207,6 +206,20 @@ fn unit_stiffness() -> [[f64; 8]; 8] {
     k
 }
 
+/// det(∇W(S(p))·∇S(p)), det ∇W(S(p)) and ∇S(p) at a fold sample with octree weights `w`.
+fn fold_det(c: &Composite, s: &OctreeSpline, p: [f64; 3], w: &Weights) -> (f64, f64, M3) {
+    let mut q = p;
+    for &(d, wk, _) in w {
+        let v = s.displacements[d as usize];
+        for k in 0..3 {
+            q[k] += wk * v[k];
+        }
+    }
+    let f = s.jacobian_from(w);
+    let gw = det(&c.warp.jacobian(q));
+    (gw * det(&f), gw, f)
+}
+
 struct SplineProblem<'c, 'a> {
     ctx: &'c Context<'a>,
     base: Composite,
@@ -277,25 +290,28 @@ impl Problem for SplineProblem<'_, '_> {
                 jac.push_row(row, Some(m.pair as u32));
             }
         }
-        // Fold penalty: (ε − det ∇S)/ε where det ∇S < ε.
+        // Fold penalty: c·(ε − det(∇W·∇S)) where det(∇W·∇S) < ε.
         if self.setup.fold_coef > 0.0 {
             let eps = self.ctx.opts.fold_bound;
             let np = self.ctx.pairs.len();
             let fc = self.setup.fold_coef;
             let fold: Vec<(f64, Vec<(u32, f64)>)> = self
                 .setup
-                .samples
+                .sample_points
                 .par_iter()
-                .map(|w| {
-                    let f = sp.jacobian_from(w);
-                    let dt = det(&f);
+                .zip(&self.setup.samples)
+                .map(|(&p, w)| {
+                    let (dt, gw, f) = fold_det(&c, sp, p, w);
                     if dt >= eps {
                         return (0.0, Vec::new());
                     }
+                    // ∂det F/∂F = cof F; det ∇W is frozen at the current S(p) (Gauss–Newton).
                     let cof = cofactor(&f);
                     let row = w
                         .iter()
-                        .flat_map(|&(d, _, g)| (0..3).map(move |k| (3 * d + k as u32, -fc * dot(cof[k], g))))
+                        .flat_map(|&(d, _, g)| {
+                            (0..3).map(move |k| (3 * d + k as u32, -fc * gw * dot(cof[k], g)))
+                        })
                         .collect();
                     (fc * (eps - dt), row)
                 })

@@ -41,6 +41,7 @@ fn face_atlas_fits_the_real_skin_automatically() {
     let t0 = std::time::Instant::now();
     let reg = register(&atlas.points, &terms, &Options::default()).unwrap();
     let secs = t0.elapsed().as_secs_f64();
+    eprintln!("noise used by the discrepancy stop: {:?}, skipped {:?}", reg.noise, reg.skipped);
     let d: Vec<f64> = nodes
         .iter()
         .map(|&i| 1000.0 * field.query(reg.transform.apply(atlas.points[i])).distance.abs())

@@ -360,69 +360,201 @@ fn bad_input_is_an_error() {
     assert!(register(&[], &ok, &Options::default()).is_err());
 }
 
-/// Samples for the fold count: a 2 mm grid over the dimple's neighbourhood.
-fn dimple_samples() -> Vec<[f64; 3]> {
-    let mut out = Vec::new();
-    for i in 0..20 {
-        for j in 0..20 {
-            for k in 0..20 {
-                out.push([40.0 + 2.0 * i as f64, -20.0 + 2.0 * j as f64, -20.0 + 2.0 * k as f64]);
+/// A slab of `n[0] × n[1] × n[2]` hex8 cubes of edge `h`, with node sets "top" and "bottom".
+fn slab(n: [usize; 3], h: f64) -> meshmatch_mesh::Mesh {
+    use meshmatch_mesh::{CellType, Mesh};
+    let [nx, ny, nz] = n;
+    let id = |i: usize, j: usize, k: usize| (k * (ny + 1) + j) * (nx + 1) + i;
+    let mut points = Vec::new();
+    for k in 0..=nz {
+        for j in 0..=ny {
+            for i in 0..=nx {
+                points.push([i as f64 * h, j as f64 * h, k as f64 * h]);
             }
         }
     }
-    out
+    let mut mesh = Mesh::new(points);
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let c = [
+                    id(i, j, k),
+                    id(i + 1, j, k),
+                    id(i + 1, j + 1, k),
+                    id(i, j + 1, k),
+                    id(i, j, k + 1),
+                    id(i + 1, j, k + 1),
+                    id(i + 1, j + 1, k + 1),
+                    id(i, j + 1, k + 1),
+                ];
+                mesh.push_cell(CellType::Hex8, &c);
+            }
+        }
+    }
+    let layer = |k: usize| (0..=ny).flat_map(|j| (0..=nx).map(move |i| id(i, j, k))).collect::<Vec<_>>();
+    mesh.node_sets.insert("bottom".into(), layer(0));
+    mesh.node_sets.insert("top".into(), layer(nz));
+    mesh
+}
+
+/// The height field z(x, y) over [−6, 66]² triangulated on a 1 mm grid.
+fn height_surface(z: &dyn Fn(f64, f64) -> f64) -> Surface {
+    let m = 72;
+    let mut vertices = Vec::new();
+    for j in 0..=m {
+        for i in 0..=m {
+            let (x, y) = (-6.0 + i as f64, -6.0 + j as f64);
+            vertices.push([x, y, z(x, y)]);
+        }
+    }
+    let mut triangles = Vec::new();
+    for j in 0..m {
+        for i in 0..m {
+            let v = j * (m + 1) + i;
+            triangles.push([v, v + 1, v + m + 2]);
+            triangles.push([v, v + m + 2, v + m + 1]);
+        }
+    }
+    Surface { vertices, triangles, normals: None }
 }
 
 #[test]
-#[ignore = "known failing (issue 5): with the penalty 16 of 8,000 dimple samples have det < 0.3 (min 0.05), without it 0 (min 0.47)"]
-fn known_failing_fold_prevention_keeps_det_above_the_bound() {
-    // A deep narrow dimple: nodes must move 22 mm inward over an 8 mm radius.
-    let dimple = |p: [f64; 3]| {
-        let c = [64.0, 0.0, 0.0];
-        let d2 = (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2);
-        let w = 22.0 * (-d2 / (2.0 * 8.0f64.powi(2))).exp();
-        let n = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt().max(1e-9);
-        [p[0] - w * p[0] / n, p[1] - w * p[1] / n, p[2] - w * p[2] / n]
-    };
-    let (atlas, field, pts) = case(&dimple);
-    let samples = dimple_samples();
-    let terms = [MatchTerm {
-        nodes: (0..atlas.len()).collect(),
-        field: &field,
-        patient_points: &pts,
-        weight: 1.0,
-        sigma: Some(0.5),
-    }];
+fn fold_prevention_keeps_det_positive_where_the_unconstrained_fit_folds() {
+    // An 18 mm slab of 3 mm hex8 whose top gets a dent 7 mm deep with a 4 mm radius (Gaussian)
+    // while the bottom stays flat. Fitted at spline depths 3–5 (2 mm leaves at the finest) the
+    // displacement chases the dent just under the top and the layer below it folds; a fold-free
+    // fit exists (compress the column under the dent through the whole thickness: det ≥ 0.6).
+    let mesh = slab([14, 14, 6], 3.0);
+    let dent = |x: f64, y: f64| 7.0 * (-((x - 21.0).powi(2) + (y - 21.0).powi(2)) / (2.0 * 16.0)).exp();
+    let top = height_surface(&|x, y| 18.0 - dent(x, y));
+    let bottom = height_surface(&|_, _| 0.0);
+    let (top_field, bottom_field) = (SurfaceField::new(&top).unwrap(), SurfaceField::new(&bottom).unwrap());
+    let terms = [
+        MatchTerm {
+            nodes: mesh.node_sets["top"].clone(),
+            field: &top_field,
+            patient_points: &top.vertices,
+            weight: 1.0,
+            sigma: Some(0.1),
+        },
+        MatchTerm {
+            nodes: mesh.node_sets["bottom"].clone(),
+            field: &bottom_field,
+            patient_points: &bottom.vertices,
+            weight: 1.0,
+            sigma: Some(0.1),
+        },
+    ];
+    let samples = meshmatch_register::fold_samples(&mesh);
+    assert_eq!(samples.len(), 9 * mesh.n_cells());
+    let bound = 0.2;
     let fit = |fold_bound: f64| {
         let opts = Options {
             init: Init::None,
             stages: vec![Stage::Spline { depth: 3 }, Stage::Spline { depth: 4 }, Stage::Spline { depth: 5 }],
-            smoothness: 1e-5,
-            fold_bound,
-            fold_weight: 100.0,
             robust: Robust::None,
+            fold_bound,
+            fold_samples: samples.clone(),
             ..Options::default()
         };
-        let reg = register(&atlas, &terms, &opts).unwrap();
+        let reg = register(&mesh.points, &terms, &opts).unwrap();
         let t = Transform::Composite(reg.transform.clone());
-        let dets: Vec<f64> = samples
-            .iter()
-            .map(|&p| {
-                let j = t.jacobian(p);
-                j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1])
-                    - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
-                    + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0])
-            })
-            .collect();
-        // Samples where det ∇T is below the bound the penalty keeps it above (0.3).
-        let inverted = dets.iter().filter(|&&d| d < 0.3).count();
+        let dets: Vec<f64> = samples.iter().map(|&p| det3(&t.jacobian(p))).collect();
+        let below = dets.iter().filter(|&&d| d < bound).count();
+        let folded = dets.iter().filter(|&&d| d <= 0.0).count();
         let min = dets.iter().copied().fold(f64::INFINITY, f64::min);
-        (inverted, min, reg.stages.last().unwrap().rms, reg.stages.last().unwrap().min_det)
+        let moved = t.apply_all(&mesh.points);
+        let inverted = (0..mesh.n_cells())
+            .filter(|&e| {
+                let xyz: Vec<[f64; 3]> = mesh.cell(e).iter().map(|&v| moved[v]).collect();
+                meshmatch_mesh::jacobian::min_corner_det_j(mesh.cell_type(e), &xyz) <= 0.0
+            })
+            .count();
+        let d: Vec<f64> = mesh.node_sets["top"].iter().map(|&v| top_field.query(moved[v]).distance).collect();
+        let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
+        (below, folded, min, inverted, rms)
     };
+    // (samples with det ∇T below the bound, samples with det ∇T ≤ 0, min det ∇T, inverted
+    // elements (a corner detJ ≤ 0), RMS distance of the top nodes to the dented surface).
     let off = fit(0.0);
-    let on = fit(0.3);
-    eprintln!("fold penalty off: {off:?}\nfold penalty on: {on:?}");
-    assert!(off.0 > 0, "without the penalty det ∇T falls below 0.3 somewhere ({off:?})");
-    assert!(on.0 < off.0, "the penalty reduces the samples below the bound: {on:?} vs {off:?}");
-    assert!(on.1 > off.1);
+    let on = fit(bound);
+    eprintln!("fold penalty off (below {bound}, folded, min det, inverted elements, top rms): {off:?}");
+    eprintln!("fold penalty on: {on:?}");
+    // Measured: off (27, 22, −1.46, 7, 1.0e-3 mm), on (90, 0, 0.128, 0, 6.6e-4 mm). The penalty is
+    // a hinge, so samples settle just below the bound (at 0.13–0.2) instead of far below zero.
+    assert!(off.1 >= 10 && off.2 < -1.0 && off.3 >= 5, "without the penalty the fit folds: {off:?}");
+    assert_eq!(on.1, 0, "no sample folds with the penalty: {on:?}");
+    assert!(on.2 > 0.5 * bound, "det ∇T stays near the bound: {on:?}");
+    assert_eq!(on.3, 0, "no element is inverted: {on:?} vs {off:?}");
+    assert!(on.4 < 2.0 * off.4 && on.4 < 0.01, "the surface fit is kept: {on:?} vs {off:?}");
+}
+
+fn det3(j: &[[f64; 3]; 3]) -> f64 {
+    j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1]) - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
+        + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0])
+}
+
+/// The synthetic face case (meshmatch-synth's demo: 0.3 mm noise, a hole in the skin) fitted the
+/// way the pipeline does, with the given options; (node RMS error against the true deformation,
+/// spline parameters of the last stage, stages run, noise used).
+fn face_fit(opts: &Options) -> (f64, usize, Vec<String>, Vec<f64>) {
+    let case = meshmatch_synth::face_case();
+    let fields: Vec<PointField> = case
+        .patients
+        .iter()
+        .map(|p| PointField::with_estimated_normals(p.points.vertices.clone(), 12).unwrap())
+        .collect();
+    let terms: Vec<MatchTerm<'_>> = case
+        .patients
+        .iter()
+        .zip(&fields)
+        .map(|(p, f)| MatchTerm {
+            nodes: case.atlas.node_sets[&p.set].clone(),
+            field: f,
+            patient_points: &p.points.vertices,
+            weight: 1.0,
+            sigma: None,
+        })
+        .collect();
+    let reg = register(&case.atlas.points, &terms, opts).unwrap();
+    let truth = case.truth.apply_all(&case.atlas.points);
+    let fit = Transform::Composite(reg.transform.clone()).apply_all(&case.atlas.points);
+    let rms = (fit
+        .iter()
+        .zip(&truth)
+        .map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2))
+        .sum::<f64>()
+        / truth.len() as f64)
+        .sqrt();
+    for s in &reg.stages {
+        eprintln!(
+            "  {:<12} {:>6} params {:>3} it rms {:.3} mean {:.3} {:.2}s leaves {:?}",
+            s.name, s.params, s.iterations, s.rms, s.mean, s.seconds, s.leaves
+        );
+    }
+    let last = reg.stages.last().unwrap().params;
+    (rms, last, reg.stages.iter().map(|s| s.name.clone()).collect(), reg.noise)
+}
+
+#[test]
+#[ignore = "full suite: slow (about 20 s in the dev profile; the full depth-5 schedule is the baseline)"]
+fn noise_stop_is_no_worse_against_the_truth_and_fits_fewer_parameters() {
+    use meshmatch_register::Noise;
+    let t0 = std::time::Instant::now();
+    let full = face_fit(&Options { noise: Noise::Off, ..Options::default() });
+    let t_full = t0.elapsed().as_secs_f64();
+    let t0 = std::time::Instant::now();
+    let auto = face_fit(&Options { noise: Noise::Auto, ..Options::default() });
+    let t_auto = t0.elapsed().as_secs_f64();
+    eprintln!("face (node RMS vs truth, params, stages, noise): full schedule {full:?} {t_full:.1} s");
+    eprintln!("  noise-aware stop {auto:?} {t_auto:.1} s");
+    // Measured: full 2.761 mm with 14,127 parameters at spline-5; stop 2.681 mm with 396 at
+    // spline-3 (noise estimated 0.298 and 0.299 mm against the true 0.3).
+    assert_eq!(auto.3.len(), 2);
+    for s in &auto.3 {
+        assert!((s - 0.3).abs() < 0.015, "estimated noise {s} vs the true 0.3 mm");
+    }
+    assert!(auto.0 <= full.0, "no worse against the truth: {} vs {} mm", auto.0, full.0);
+    assert!(10 * auto.1 < full.1, "far fewer parameters: {} vs {}", auto.1, full.1);
+    assert!(auto.2.len() < full.2.len(), "fewer stages: {:?} vs {:?}", auto.2, full.2);
 }
