@@ -11,8 +11,10 @@ const BINS: usize = 16;
 const SAH_DEPTH: usize = 40;
 /// Children per node.
 const WIDTH: usize = 4;
-/// Traversal stack depth: at most 3 entries stay per level of a tree at most 68 deep.
-const STACK: usize = 208;
+/// Traversal stack depth: at most 3 entries stay per level of a tree at most 68 deep, so 205 at
+/// most; a power of two, so that indices masked by `STACK - 1` need no bounds check.
+const STACK: usize = 256;
+const MASK: usize = STACK - 1;
 /// Marks a child reference as a leaf: `LEAF | slot`.
 const LEAF: u32 = 1 << 31;
 /// An unused child slot (its box is empty and it is never entered).
@@ -498,11 +500,11 @@ impl Bvh {
                     }
                 } else {
                     let mut j = top;
-                    while j > pushed && stack[j - 1].1 < d[i] {
-                        stack[j] = stack[j - 1];
+                    while j > pushed && stack[(j - 1) & MASK].1 < d[i] {
+                        stack[j & MASK] = stack[(j - 1) & MASK];
                         j -= 1;
                     }
-                    stack[j] = (c, d[i]);
+                    stack[j & MASK] = (c, d[i]);
                     top += 1;
                 }
             }
@@ -511,7 +513,7 @@ impl Bvh {
                     return;
                 }
                 top -= 1;
-                let (c, dist) = stack[top];
+                let (c, dist) = stack[top & MASK];
                 if dist <= b32 {
                     r = c;
                     break;
