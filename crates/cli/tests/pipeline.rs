@@ -222,3 +222,46 @@ fn batch_goes_on_past_a_failed_case_and_resumes() {
     let _ = batch().output().unwrap();
     assert_eq!(std::fs::metadata(&report).unwrap().modified().unwrap(), stamp, "the finished case re-ran");
 }
+
+#[test]
+fn run_with_the_octree_map_fits_the_femur_as_the_exact_field_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |kind: &str, out: &Path| {
+        let config = dir.path().join(format!("{kind}.toml"));
+        std::fs::write(&config, format!("[field]\nkind = \"{kind}\"\n")).unwrap();
+        let mut cmd = meshmatch();
+        cmd.args(["--quiet", "run", "--atlas"]).arg(fixture("atlas.vtk")).args([
+            "--match".into(),
+            format!("surface={}", fixture("patient.xyz").display()),
+            "-o".into(),
+            out.display().to_string(),
+            "--report".into(),
+            out.with_extension("json").display().to_string(),
+            "--config".into(),
+            config.display().to_string(),
+        ]);
+        cmd
+    };
+    let out = dir.path().join("octree.vtk");
+    run_ok(&mut run("octree", &out));
+    let atlas = meshmatch_io::read_mesh(&fixture("atlas.vtk")).unwrap();
+    let mesh = meshmatch_io::read_mesh(&out).unwrap();
+    let expected = truth().apply_all(&atlas.points);
+    let err = node_rms(&mesh.points, &expected);
+    let limit = 0.01 * bounding_box_diagonal(&expected);
+    assert!(err < limit, "octree field: node RMS error {err:.3} mm against the truth, limit {limit:.3} mm");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap()).unwrap();
+    let octree = &r["inputs"]["matches"][0]["octree"];
+    assert!(octree["leaves"].as_u64().unwrap() > 1000, "octree map: {octree}");
+    // The smallest cell defaults to the patient's point spacing (12,000 points on a femur: ~2 mm).
+    let min_cell = octree["min_cell"].as_f64().unwrap();
+    assert!((0.5..5.0).contains(&min_cell), "min cell {min_cell} mm");
+    // Reported distances come from the exact field, and stay below the noise.
+    let mean = r["surface_distance"]["after_regularization"][0]["atlas_to_patient"]["mean"].as_f64().unwrap();
+    assert!(mean < 0.3, "mean surface distance {mean} mm with the octree map");
+    // An unknown field kind is refused by name.
+    let msg = run_err(&mut run("grid", &dir.path().join("grid.vtk")));
+    assert!(msg.contains("field.kind 'grid'"), "{msg}");
+    assert!(!dir.path().join("grid.vtk").exists());
+}

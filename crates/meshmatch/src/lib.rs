@@ -49,8 +49,8 @@ pub use pipeline::{
     SIZE_RANGE_MM, STAGES, distance_stats, match_atlas, read_job, run, write_json,
 };
 pub use report::{
-    AtlasInput, DistanceStats, Inputs, MatchDistance, MatchInput, Output, QualityPair, QualityStats,
-    RegularizationStats, Report, SurfaceDistance, Tool,
+    AtlasInput, DistanceStats, Inputs, MatchDistance, MatchInput, OctreeReport, Output, QualityPair,
+    QualityStats, RegularizationStats, Report, SurfaceDistance, Tool,
 };
 pub use settings::{Field, Regularization, Settings};
 

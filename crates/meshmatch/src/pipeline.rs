@@ -7,14 +7,15 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use meshmatch_field::{DistanceField, PointField, SurfaceField};
+use meshmatch_field::{DistanceField, OctreeMap, OctreeParams, PointField, SurfaceField};
 use meshmatch_mesh::certify::{CertifyParams, Validity};
 use meshmatch_mesh::quality::{ElementQuality, mesh_quality};
 use meshmatch_mesh::{DataArray, Mesh, Surface, Unit};
 use meshmatch_register::{Composite, Init, MatchTerm, Transform, register};
 
 use crate::report::{
-    AtlasInput, DistanceStats, MatchDistance, MatchInput, Output, QualityStats, RegularizationStats, Report,
+    AtlasInput, DistanceStats, MatchDistance, MatchInput, OctreeReport, Output, QualityStats,
+    RegularizationStats, Report,
 };
 use crate::topology::{boundary_faces, face_nodes, faces_within, triangles};
 use crate::{Error, Settings};
@@ -352,7 +353,79 @@ struct Term {
     name: String,
     nodes: Vec<usize>,
     faces: Vec<Vec<usize>>,
+    /// The exact field, for reports and the output's distances.
     field: Box<dyn DistanceField>,
+    /// The octree map the registration queries instead, when asked.
+    octree: Option<OctreeMap>,
+}
+
+impl Term {
+    /// The field the registration queries.
+    fn fit_field(&self) -> &dyn DistanceField {
+        match &self.octree {
+            Some(o) => o,
+            None => self.field.as_ref(),
+        }
+    }
+}
+
+/// The octree map of `field` as the settings ask for (`None` for `kind = "exact"`).
+fn octree_map(
+    field: &dyn DistanceField,
+    patient: &Surface,
+    settings: &crate::settings::Field,
+) -> Result<Option<(OctreeMap, OctreeReport)>, Error> {
+    match settings.kind.as_str() {
+        "exact" => return Ok(None),
+        "octree" => {}
+        other => return Err(Error::Option(format!("field.kind '{other}' (use exact or octree)"))),
+    }
+    if !(settings.octree_eps > 0.0 && settings.octree_eps.is_finite()) {
+        return Err(Error::Option(format!("field.octree_eps {} (must be > 0 mm)", settings.octree_eps)));
+    }
+    let defaults = OctreeParams::default();
+    let min_cell = match settings.octree_min_cell {
+        Some(c) => c,
+        None if patient.triangles.is_empty() => median_spacing(&patient.vertices).max(defaults.min_cell),
+        None => defaults.min_cell,
+    };
+    let params = OctreeParams { eps: settings.octree_eps, min_cell, ..defaults };
+    let t = Instant::now();
+    let map = OctreeMap::build(field, &params)
+        .map_err(|e| Error::Option(format!("field.kind = octree: building the octree map: {e}")))?;
+    let s = map.stats();
+    let report = OctreeReport {
+        eps: params.eps,
+        min_cell,
+        leaves: s.leaves,
+        depth: s.depth,
+        unresolved: s.unresolved,
+        exact_queries: s.exact_queries,
+        bytes: s.bytes,
+        seconds: t.elapsed().as_secs_f64(),
+    };
+    Ok(Some((map, report)))
+}
+
+/// Median distance from a point to its nearest other point, over at most 2,000 samples (mm).
+fn median_spacing(points: &[[f64; 3]]) -> f64 {
+    let Ok(tree) = PointField::new(points.to_vec()) else { return 0.0 };
+    let step = points.len().div_ceil(2000).max(1);
+    let mut d: Vec<f64> = points
+        .iter()
+        .step_by(step)
+        .filter_map(|&p| {
+            let near = tree.nearest_n(p, 3);
+            near.iter()
+                .map(|&j| (0..3).map(|k| (p[k] - points[j][k]).powi(2)).sum::<f64>().sqrt())
+                .find(|&d| d > 0.0)
+        })
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    *d.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
 /// Runs everything but the file IO on an in-memory job.
@@ -428,9 +501,14 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
             triangles: p.surface.triangles.len(),
             atlas_nodes: nodes.len(),
             weight: p.weight,
+            octree: None,
         });
+        let (octree, octree_report) = octree_map(field.as_ref(), &p.surface, &job.settings.field)?.unzip();
+        if let Some(m) = report.inputs.matches.last_mut() {
+            m.octree = octree_report;
+        }
         let faces = faces_within(&boundary, &nodes);
-        terms.push(Term { name, nodes, faces, field });
+        terms.push(Term { name, nodes, faces, field, octree });
     }
     report.timings.insert("field".into(), t.elapsed().as_secs_f64());
     progress.end("field", &format!("{} term(s)", terms.len()));
@@ -452,7 +530,7 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
         .zip(&job.patients)
         .map(|(t, p)| MatchTerm {
             nodes: t.nodes.clone(),
-            field: t.field.as_ref(),
+            field: t.fit_field(),
             patient_points: &p.surface.vertices,
             weight: p.weight,
             sigma: None,

@@ -91,6 +91,30 @@ pub struct MatchInput {
     pub atlas_nodes: usize,
     /// Weight of the term.
     pub weight: f64,
+    /// The octree distance map the registration queried, when `field.kind = "octree"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub octree: Option<OctreeReport>,
+}
+
+/// The octree distance map built for one match term.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OctreeReport {
+    /// Tolerance near the surface (mm).
+    pub eps: f64,
+    /// Smallest cell allowed (mm).
+    pub min_cell: f64,
+    /// Leaf cells.
+    pub leaves: usize,
+    /// Deepest level below the root cube.
+    pub depth: u32,
+    /// Leaves that stopped at the smallest cell above tolerance.
+    pub unresolved: usize,
+    /// Exact queries the build made.
+    pub exact_queries: usize,
+    /// Memory held by the map (bytes).
+    pub bytes: usize,
+    /// Build time (s).
+    pub seconds: f64,
 }
 
 /// Distance statistics (mm, or the output unit; see [`Output::units`]).

@@ -24,11 +24,25 @@ pub struct Field {
     pub point_metric: String,
     /// Neighbours used to estimate point-cloud normals.
     pub normal_neighbours: usize,
+    /// What the registration queries: "exact" (the default) or "octree", a precomputed
+    /// octree distance map of the exact field (Lavallée & Szeliski); reports always use "exact".
+    pub kind: String,
+    /// Tolerance of the octree map near the surface, in mm.
+    pub octree_eps: f64,
+    /// Smallest octree cell in mm; unset means the median spacing of a patient point cloud
+    /// (whose distance has a cusp at every point), or 0.01 mm for a triangulated surface.
+    pub octree_min_cell: Option<f64>,
 }
 
 impl Default for Field {
     fn default() -> Self {
-        Field { point_metric: "plane".into(), normal_neighbours: 12 }
+        Field {
+            point_metric: "plane".into(),
+            normal_neighbours: 12,
+            kind: "exact".into(),
+            octree_eps: 0.05,
+            octree_min_cell: None,
+        }
     }
 }
 

@@ -1,12 +1,14 @@
-//! One pipeline run in a child process: read, field, registration stages, apply, regularise, write,
-//! each timed, and the peak resident memory (VmHWM) read from /proc at the end.
+//! One pipeline run in a child process: read, then `meshmatch::pipeline::match_atlas` (field,
+//! registration stages, apply, regularise, certify) with its default settings, then write, each timed, and the peak resident memory (VmHWM) read from /proc at the end.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use meshmatch_field::{DistanceField, OctreeMap, OctreeParams, PointField};
-use meshmatch_register::{MatchTerm, Options, Transform, apply_to_mesh, register};
+use meshmatch::Settings;
+use meshmatch::{InitChoice, Job, NoProgress, Patient, match_atlas};
+use meshmatch_mesh::Unit;
+use meshmatch_register::Transform;
 use meshmatch_regularize::{Params, Strategy, regularize_with_rest};
 use serde::{Deserialize, Serialize};
 
@@ -14,9 +16,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FieldKind {
-    /// Exact nearest patient point (`PointField`, a k-d tree).
+    /// The pipeline's exact field (point-to-plane distance to the nearest patient point).
     Exact,
-    /// `OctreeMap` precomputed from the exact field (default `OctreeParams`).
+    /// The pipeline's `field.kind = "octree"`: an octree map precomputed from the exact field.
     Octree,
 }
 
@@ -71,6 +73,19 @@ pub struct RegularizeFigures {
     pub error: Option<String>,
 }
 
+/// Surface distances of the output mesh to the patient, both ways (mm).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct DistanceFigures {
+    /// Mean distance of the matched atlas nodes to the patient.
+    pub atlas_to_patient_mean: f64,
+    /// Its 95th percentile.
+    pub atlas_to_patient_p95: f64,
+    /// Mean distance of the patient points to the matched atlas surface.
+    pub patient_to_atlas_mean: f64,
+    /// Its 95th percentile.
+    pub patient_to_atlas_p95: f64,
+}
+
 /// Everything one child measured.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RunResult {
@@ -96,6 +111,9 @@ pub struct RunResult {
     pub octree_leaves: Option<usize>,
     /// RMS distance of the matched nodes after the last registration stage (mm).
     pub final_rms: Option<f64>,
+    /// Surface distances of the output, both ways (mm).
+    #[serde(default)]
+    pub distance: Option<DistanceFigures>,
     /// The pipeline's regulariser (`untangle`).
     pub regularize: Option<RegularizeFigures>,
     /// The `paper` regulariser on the same input (baseline), when asked.
@@ -131,36 +149,30 @@ fn regularize_figures(
     mesh: &meshmatch_mesh::Mesh,
     rest: &[[f64; 3]],
     strategy: Strategy,
-) -> (RegularizeFigures, Option<Vec<[f64; 3]>>) {
+) -> RegularizeFigures {
     let params = Params { strategy, ..Params::default() };
     let start = Instant::now();
     let out = regularize_with_rest(mesh, Some(rest), &params);
     let seconds = start.elapsed().as_secs_f64();
     match out {
-        Ok(r) => (
-            RegularizeFigures {
-                strategy: strategy.name().into(),
-                seconds: Some(seconds),
-                invalid_before: Some(r.report.invalid_before),
-                invalid_after: Some(r.report.invalid_after),
-                irregular_before: Some(r.report.irregular_before),
-                min_scaled_jacobian_after: Some(r.report.min_scaled_jacobian_after),
-                error: None,
-            },
-            Some(r.points),
-        ),
-        Err(e) => (
-            RegularizeFigures {
-                strategy: strategy.name().into(),
-                seconds: None,
-                invalid_before: None,
-                invalid_after: None,
-                irregular_before: None,
-                min_scaled_jacobian_after: None,
-                error: Some(e.to_string()),
-            },
-            None,
-        ),
+        Ok(r) => RegularizeFigures {
+            strategy: strategy.name().into(),
+            seconds: Some(seconds),
+            invalid_before: Some(r.report.invalid_before),
+            invalid_after: Some(r.report.invalid_after),
+            irregular_before: Some(r.report.irregular_before),
+            min_scaled_jacobian_after: Some(r.report.min_scaled_jacobian_after),
+            error: None,
+        },
+        Err(e) => RegularizeFigures {
+            strategy: strategy.name().into(),
+            seconds: None,
+            invalid_before: None,
+            invalid_after: None,
+            irregular_before: None,
+            min_scaled_jacobian_after: None,
+            error: Some(e.to_string()),
+        },
     }
 }
 
@@ -185,82 +197,93 @@ fn pipeline(spec: RunSpec) -> anyhow::Result<RunResult> {
         .with_context(|| format!("reading {}", spec.patient.display()))?;
     stages.push(stage("read", t.elapsed().as_secs_f64()));
 
-    let nodes =
-        atlas.node_sets.get("surface").cloned().context("the atlas has no 'surface' node set to match")?;
+    let matched_nodes =
+        atlas.node_sets.get("surface").map(Vec::len).context("the atlas has no 'surface' node set")?;
     let mut result = RunResult {
         threads: threads(),
         elements: atlas.n_cells(),
         nodes: atlas.n_points(),
-        matched_nodes: nodes.len(),
+        matched_nodes,
         points: patient.vertices.len(),
         stages: Vec::new(),
         total_seconds: None,
         peak_rss_bytes: None,
         octree_leaves: None,
         final_rms: None,
+        distance: None,
         regularize: None,
         paper: None,
         spec,
     };
 
-    let t = Instant::now();
-    let exact = PointField::new(patient.vertices.clone()).context("building the patient point field")?;
-    let octree = match result.spec.field {
-        FieldKind::Exact => None,
-        FieldKind::Octree => {
-            Some(OctreeMap::build(&exact, &OctreeParams::default()).context("building the octree map")?)
-        }
+    // The pipeline itself (`meshmatch run` without the file IO), with its default settings.
+    let mut settings = Settings::default();
+    settings.field.kind = match result.spec.field {
+        FieldKind::Exact => "exact".into(),
+        FieldKind::Octree => "octree".into(),
     };
-    stages.push(stage("field", t.elapsed().as_secs_f64()));
-    result.octree_leaves = octree.as_ref().map(|o| o.stats().leaves);
-    let field: &dyn DistanceField = match &octree {
-        Some(o) => o,
-        None => &exact,
+    let rest = atlas.points.clone();
+    let job = Job {
+        atlas,
+        atlas_source: result.spec.atlas.display().to_string(),
+        atlas_unit: Unit::Millimetre,
+        patients: vec![Patient {
+            set: Some("surface".into()),
+            surface: patient,
+            weight: 1.0,
+            source: result.spec.patient.display().to_string(),
+        }],
+        patient_unit: Unit::Millimetre,
+        landmarks: None,
+        init: InitChoice::Pca,
+        allow_invalid: true,
+        settings,
     };
-
-    let terms = [MatchTerm { nodes, field, patient_points: &patient.vertices, weight: 1.0, sigma: None }];
     let t = Instant::now();
-    let registration = register(&atlas.points, &terms, &Options::default());
-    let register_wall = t.elapsed().as_secs_f64();
-    let registration = match registration {
-        Ok(r) => r,
+    let outcome = match match_atlas(&job, &mut NoProgress) {
+        Ok(o) => o,
         Err(e) => {
-            stages.push(missing("register", format!("not available: registration failed: {e}")));
+            stages.push(missing("pipeline", format!("not available: {e}")));
             result.stages = stages;
             result.peak_rss_bytes = peak_rss();
             return Ok(result);
         }
     };
+    let wall = t.elapsed().as_secs_f64();
+    let report = &outcome.report;
+    let timing = |k: &str| report.timings.get(k).copied().unwrap_or(0.0);
+    stages.push(stage("field", timing("field")));
     let mut stage_sum = 0.0;
-    for s in &registration.stages {
+    for s in &report.registration {
         stages.push(stage(&format!("register:{}", s.name), s.seconds));
         stage_sum += s.seconds;
     }
-    stages.push(stage("register:other", (register_wall - stage_sum).max(0.0)));
-    result.final_rms = registration.stages.last().map(|s| s.rms);
-
-    let rest = atlas.points.clone();
-    let mut mesh = atlas;
-    let t = Instant::now();
-    apply_to_mesh(&Transform::Composite(registration.transform), &mut mesh);
-    stages.push(stage("apply", t.elapsed().as_secs_f64()));
-
-    let (figures, points) = regularize_figures(&mesh, &rest, Strategy::Untangle);
-    let matched = result.spec.paper_baseline.then(|| mesh.points.clone());
-    match (&figures.seconds, points) {
-        (Some(s), Some(p)) => {
-            stages.push(stage("regularize", *s));
-            mesh.points = p;
-        }
-        _ => stages.push(missing(
-            "regularize",
-            format!("not available: {}", figures.error.clone().unwrap_or_default()),
-        )),
+    stages.push(stage("register:other", (timing("register") - stage_sum).max(0.0)));
+    for k in ["apply", "regularize", "certify"] {
+        stages.push(stage(k, timing(k)));
     }
-    result.regularize = Some(figures);
+    let listed: f64 = ["field", "register", "apply", "regularize", "certify"].iter().map(|k| timing(k)).sum();
+    stages.push(stage("other", (wall - listed).max(0.0)));
+    result.octree_leaves = report.inputs.matches.first().and_then(|m| m.octree).map(|o| o.leaves);
+    result.final_rms = report.registration.last().map(|s| s.rms);
+    result.distance = report.surface_distance.after_regularization.first().map(|d| DistanceFigures {
+        atlas_to_patient_mean: d.atlas_to_patient.mean,
+        atlas_to_patient_p95: d.atlas_to_patient.p95,
+        patient_to_atlas_mean: d.patient_to_atlas.mean,
+        patient_to_atlas_p95: d.patient_to_atlas.p95,
+    });
+    result.regularize = report.regularization.as_ref().map(|r| RegularizeFigures {
+        strategy: r.strategy.clone(),
+        seconds: Some(timing("regularize")),
+        invalid_before: Some(r.invalid_before),
+        invalid_after: Some(r.invalid_after),
+        irregular_before: Some(r.irregular_before),
+        min_scaled_jacobian_after: Some(report.quality.output.min_scaled_jacobian),
+        error: None,
+    });
 
     let t = Instant::now();
-    match meshmatch_io::write_mesh(&mesh, &result.spec.output) {
+    match meshmatch_io::write_mesh(&outcome.mesh, &result.spec.output) {
         Ok(_) => stages.push(stage("write", t.elapsed().as_secs_f64())),
         Err(e) => stages.push(missing("write", format!("not available: {e}"))),
     }
@@ -270,9 +293,10 @@ fn pipeline(spec: RunSpec) -> anyhow::Result<RunResult> {
     result.peak_rss_bytes = peak_rss();
     result.stages = stages;
 
-    if let Some(points) = matched {
-        mesh.points = points;
-        result.paper = Some(regularize_figures(&mesh, &rest, Strategy::Paper).0);
+    if result.spec.paper_baseline {
+        let mut matched = job.atlas.clone();
+        matched.points = Transform::Composite(outcome.transform.clone()).apply_all(&rest);
+        result.paper = Some(regularize_figures(&matched, &rest, Strategy::Paper));
     }
     Ok(result)
 }

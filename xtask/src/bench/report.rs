@@ -196,10 +196,11 @@ pub fn markdown(results: &Results) -> String {
     let _ = writeln!(w, "- Build: {}.", results.profile);
     let _ = writeln!(
         w,
-        "- Pipeline: read atlas (.inp) and patient (.xyz), build the field, register \
-         (default schedule: init, rigid, similarity, affine, quadratic, spline 2–5), apply T, regularise \
-         (`untangle`), write (.vtk). Baselines: `one-thread` (RAYON_NUM_THREADS=1), `octree` (the \
-         registration queries an `OctreeMap` built from the exact point field), `paper` (the paper's \
+        "- Pipeline: read atlas (.inp) and patient (.xyz), then `meshmatch::match_atlas` with the \
+         default settings, as `meshmatch run` does (field, register: init, rigid, similarity, affine, \
+         quadratic, spline levels; apply T, regularise with `untangle`, certify), then write (.vtk). \
+         Baselines: `one-thread` (RAYON_NUM_THREADS=1), `octree` (`field.kind = \"octree\"`: the \
+         registration queries an octree map built from the exact field), `paper` (the paper's \
          regulariser on the same registered mesh, in the same process).\n"
     );
 
@@ -207,7 +208,7 @@ pub fn markdown(results: &Results) -> String {
     let _ = writeln!(
         w,
         "| case | purpose | elements | nodes | matched nodes | patient points | total (s) | peak RSS (MiB) | \
-         final RMS (mm) | invalid before → after | 1 thread / all | exact / octree | paper / untangle |"
+         mean distance atlas→patient / patient→atlas (mm) | invalid before → after | 1 thread / all | exact / octree | paper / untangle |"
     );
     let _ = writeln!(w, "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|");
     for c in &results.cases {
@@ -234,7 +235,10 @@ pub fn markdown(results: &Results) -> String {
             r.points,
             secs(r.total_seconds),
             r.peak_rss_bytes.map_or_else(|| "—".into(), |b| format!("{:.0}", b as f64 / 1024f64.powi(2))),
-            r.final_rms.map_or_else(|| "—".into(), |v| format!("{v:.3}")),
+            r.distance.map_or_else(
+                || "—".into(),
+                |d| format!("{:.3} / {:.3}", d.atlas_to_patient_mean, d.patient_to_atlas_mean)
+            ),
             opt_count(reg.and_then(|g| g.invalid_before)),
             opt_count(reg.and_then(|g| g.invalid_after)),
             ratio(one.and_then(|o| o.total_seconds), r.total_seconds),
