@@ -9,6 +9,9 @@ use crate::vec3::{add, cross, dot, normalize, sub};
 const BINS: usize = 16;
 /// Below this depth the build splits at the median, so the binary tree is at most 40 + 28 deep.
 const SAH_DEPTH: usize = 40;
+/// Groups of at most this many primitives are split at the median (binning them costs more than
+/// it gains).
+const SAH_MIN: usize = 4;
 /// Children per node.
 const WIDTH: usize = 4;
 /// Traversal stack depth: at most 3 entries stay per level of a tree at most 68 deep, so 205 at
@@ -314,7 +317,7 @@ impl Build<'_> {
         } else {
             2
         };
-        if depth < SAH_DEPTH && ext[longest] > 0.0 {
+        if depth < SAH_DEPTH && n > SAH_MIN && ext[longest] > 0.0 {
             // Binned SAH: cost of a split = |L| area(L) + |R| area(R).
             let mut best = (f64::INFINITY, 0usize, 0usize);
             for (axis, &e) in ext.iter().enumerate() {
