@@ -257,24 +257,13 @@ pub(crate) fn accumulate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::corner_tets::ideal_shape;
+    use crate::corner_tets::perturbed;
     use meshmatch_mesh::certify;
-
-    fn perturbed(kind: CellType) -> Vec<[f64; 3]> {
-        ideal_shape(kind)
-            .iter()
-            .enumerate()
-            .map(|(i, p)| {
-                let s = i as f64;
-                [p[0] + 0.23 * (s * 1.7).sin(), p[1] + 0.21 * (s * 2.3).cos(), p[2] - 0.19 * (s * 0.7).sin()]
-            })
-            .collect()
-    }
 
     #[test]
     fn coefficients_equal_the_mesh_crates_and_the_gradient_its() {
         for kind in [CellType::Tet4, CellType::Pyramid5, CellType::Wedge6, CellType::Hex8] {
-            let x = perturbed(kind);
+            let x = perturbed(kind, 0.23);
             let (mut want, mut wg) = (Vec::new(), Vec::new());
             certify::bernstein_gradients(kind, &x, &mut want, &mut wg);
             let mut got = [0.0; MAX_POINTS];

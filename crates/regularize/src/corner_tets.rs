@@ -69,6 +69,24 @@ pub(crate) fn ideal_shape(kind: CellType) -> &'static [[f64; 3]] {
     }
 }
 
+/// The ideal shape of the kind with its nodes moved by smooth offsets of
+/// about `a` (a fixed, valid but irregular test element).
+#[cfg(test)]
+pub(crate) fn perturbed(kind: CellType, a: f64) -> Vec<[f64; 3]> {
+    ideal_shape(kind)
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let s = i as f64;
+            [
+                p[0] + a * (s * 1.7).sin(),
+                p[1] + (a - 0.02) * (s * 2.3).cos(),
+                p[2] - (a - 0.04) * (s * 0.7).sin(),
+            ]
+        })
+        .collect()
+}
+
 /// Edge matrix `[x_a - x_i, x_b - x_i, x_c - x_i]` of a corner tet.
 pub(crate) fn edge_matrix(xyz: &[[f64; 3]], t: &[usize; 4]) -> Mat3 {
     let o = xyz[t[0]];

@@ -172,24 +172,13 @@ pub(crate) fn element_energy(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::corner_tets::ideal_shape;
-
-    fn perturbed(kind: CellType) -> Vec<[f64; 3]> {
-        ideal_shape(kind)
-            .iter()
-            .enumerate()
-            .map(|(i, p)| {
-                let s = i as f64;
-                [p[0] + 0.13 * (s * 1.7).sin(), p[1] + 0.11 * (s * 2.3).cos(), p[2] - 0.09 * (s * 0.7).sin()]
-            })
-            .collect()
-    }
+    use crate::corner_tets::{ideal_shape, perturbed};
 
     #[test]
     fn gradient_matches_finite_differences() {
         for kind in [CellType::Tet4, CellType::Pyramid5, CellType::Wedge6, CellType::Hex8] {
             let rest = RestElement::new(kind, ideal_shape(kind), ideal_shape(kind)).unwrap();
-            let mut x = perturbed(kind);
+            let mut x = perturbed(kind, 0.13);
             // Fold one node through its neighbours so that some dets are negative.
             x[0][2] += 0.9;
             for eps in [1e-1, 1e-3] {

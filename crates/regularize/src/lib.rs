@@ -55,6 +55,7 @@ pub use error::Error;
 pub use params::{Params, Strategy, SurfaceNodes};
 pub use report::{Regularized, Report};
 
+use meshmatch_field::DistanceField;
 use meshmatch_mesh::Mesh;
 use meshmatch_mesh::quality::ElementQuality;
 
@@ -83,6 +84,29 @@ pub fn regularize_with_quality(
     quality: Option<&[ElementQuality]>,
     params: &Params,
 ) -> Result<Regularized, Error> {
+    run(mesh, rest, quality, None, params)
+}
+
+/// As [`regularize_with_quality`], with the surface nodes sliding on the
+/// patient surface `surface` (within `max(r, local edge)` of their matched
+/// positions) instead of being pulled back to them; `paper` ignores it.
+pub fn regularize_sliding(
+    mesh: &Mesh,
+    rest: Option<&[[f64; 3]]>,
+    quality: Option<&[ElementQuality]>,
+    surface: &dyn DistanceField,
+    params: &Params,
+) -> Result<Regularized, Error> {
+    run(mesh, rest, quality, Some(surface), params)
+}
+
+fn run(
+    mesh: &Mesh,
+    rest: Option<&[[f64; 3]]>,
+    quality: Option<&[ElementQuality]>,
+    surface: Option<&dyn DistanceField>,
+    params: &Params,
+) -> Result<Regularized, Error> {
     if let Some(r) = rest {
         if r.len() != mesh.n_points() {
             return Err(Error::Param(format!(
@@ -95,7 +119,7 @@ pub fn regularize_with_quality(
             return Err(Error::Param(format!("rest position of node {node} is not finite: {:?}", r[node])));
         }
     }
-    let setup = setup::Setup::new(mesh, params, quality)?;
+    let setup = setup::Setup::new(mesh, params, quality, surface)?;
     match params.strategy {
         Strategy::Paper => paper::run(&setup, params),
         Strategy::Untangle => untangle::run(&setup, rest, params),

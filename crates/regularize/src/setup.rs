@@ -1,6 +1,7 @@
 //! What both strategies share: surface nodes, the radius, whole-mesh scans
 //! and the final report.
 
+use meshmatch_field::DistanceField;
 use meshmatch_mesh::certify::Validity;
 use meshmatch_mesh::quality::ElementQuality;
 use meshmatch_mesh::{CellType, MAX_NODES, Mesh};
@@ -53,6 +54,8 @@ pub(crate) struct Setup<'a> {
     surface_mask: Option<Vec<bool>>,
     /// Surface radius in mesh units.
     pub radius: f64,
+    /// The patient surface the surface nodes slide on (`untangle`), when given.
+    pub surface: Option<&'a dyn DistanceField>,
     /// States of every element at the input positions.
     pub before: Vec<ElementState>,
     /// Per node: 0 not yet known, 1 interior, 2 on the boundary (filled on demand).
@@ -65,6 +68,7 @@ impl<'a> Setup<'a> {
         mesh: &'a Mesh,
         params: &Params,
         known: Option<&[ElementQuality]>,
+        surface: Option<&'a dyn DistanceField>,
     ) -> Result<Self, Error> {
         mesh.validate()?;
         for (element, kind) in mesh.cell_types.iter().enumerate() {
@@ -131,7 +135,7 @@ impl<'a> Setup<'a> {
         } else {
             Vec::new()
         };
-        Ok(Setup { mesh, adj: Adjacency::new(mesh), surface_mask, radius, before, boundary })
+        Ok(Setup { mesh, adj: Adjacency::new(mesh), surface_mask, radius, surface, before, boundary })
     }
 
     /// Whether `node` is a surface node.

@@ -4,6 +4,7 @@
 use crate::fast_hash::{IndexMap as HashMap, IndexSet as HashSet};
 use std::cell::Cell;
 
+use meshmatch_field::DistanceField;
 use meshmatch_mesh::MAX_NODES;
 use rayon::prelude::*;
 
@@ -26,6 +27,8 @@ const BETA_ACTIVE: f64 = 0.5;
 const VALID_EXTRA: usize = 20;
 /// Relative energy change between ε rounds that counts as converged.
 const CONVERGED: f64 = 1e-3;
+/// Weight of the pull of a sliding surface node onto the patient surface.
+const SLIDE_WEIGHT: f64 = 100.0;
 /// Weight of the pull of a surface node back to its matched position.
 const SURFACE_WEIGHT: f64 = 0.5;
 
@@ -226,13 +229,16 @@ enum Dof {
 }
 
 /// One component's problem.
-struct Problem {
+struct Problem<'a> {
     rest: Vec<RestElement>,
     /// Per element node: `Ok(free index)` or `Err(fixed position)`.
     slots: Vec<[Result<usize, [f64; 3]>; MAX_NODES]>,
     dofs: Vec<Dof>,
     h: f64,
+    /// Radius of the ball a surface node moves in: `r`, or `max(r, h)` when sliding.
     r: f64,
+    /// The patient surface the surface nodes slide on, when given.
+    slide: Option<&'a dyn DistanceField>,
     /// Per element: whether it is one of the cluster's seeds.
     seed: Vec<bool>,
     /// Per element: the scaled Jacobian it must reach (seeds) or keep (others).
@@ -253,7 +259,7 @@ struct Judgement {
     floors_met: bool,
 }
 
-impl Problem {
+impl Problem<'_> {
     fn positions(&self, x: &[f64], out: &mut [[f64; 3]]) {
         for (i, dof) in self.dofs.iter().enumerate() {
             let v = [x[3 * i], x[3 * i + 1], x[3 * i + 2]];
@@ -390,16 +396,33 @@ impl Problem {
                     }
                 }
                 Dof::Surface { .. } => {
-                    // Pull back to x0: w |p - x0|² / r² = w |q|², q = u / s.
                     let s2 = 1.0 + v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
                     let s = s2.sqrt();
-                    let q2 = (s2 - 1.0) / s2;
-                    energy += SURFACE_WEIGHT * q2;
+                    let mut gp = gp;
+                    // Sliding: w (d / h)² pulls the node onto the surface;
+                    // else w |p - x0|² / r² = w |q|² (q = u / s) back to x0.
+                    let pull = match self.slide {
+                        Some(field) => {
+                            let hit = field.query(pos[i]);
+                            if hit.distance.is_finite() {
+                                let d = hit.distance / self.h;
+                                energy += SLIDE_WEIGHT * d * d;
+                                for (g, n) in gp.iter_mut().zip(hit.gradient) {
+                                    *g += 2.0 * SLIDE_WEIGHT * d / self.h * n;
+                                }
+                            }
+                            0.0
+                        }
+                        None => {
+                            energy += SURFACE_WEIGHT * (s2 - 1.0) / s2;
+                            SURFACE_WEIGHT
+                        }
+                    };
                     // d|q|²/du = 2 u / s⁴.
                     let udg = v[0] * gp[0] + v[1] * gp[1] + v[2] * gp[2];
                     for r in 0..3 {
-                        grad[3 * i + r] = self.r * (gp[r] / s - v[r] * udg / (s2 * s))
-                            + SURFACE_WEIGHT * 2.0 * v[r] / (s2 * s2);
+                        grad[3 * i + r] =
+                            self.r * (gp[r] / s - v[r] * udg / (s2 * s)) + pull * 2.0 * v[r] / (s2 * s2);
                     }
                 }
             }
@@ -472,7 +495,8 @@ fn solve_component(
             }
         })
         .collect();
-    let problem = Problem { rest, slots, dofs, h, r: setup.radius, seed, floor };
+    let r = if setup.surface.is_some() { setup.radius.max(h) } else { setup.radius };
+    let problem = Problem { rest, slots, dofs, h, r, slide: setup.surface, seed, floor };
     // Starting variables.
     let mut x = vec![0.0; 3 * comp.free.len()];
     for (i, dof) in problem.dofs.iter().enumerate() {
@@ -565,7 +589,26 @@ fn solve_component(
     }
     problem.positions(&x, &mut pos);
     // Judge the result on the real validity test (done when the stop test judged these positions).
-    let (end, end_states) = done.into_inner().unwrap_or_else(|| problem.judge(&pos));
+    let (mut end, mut end_states) = done.into_inner().unwrap_or_else(|| problem.judge(&pos));
+    if let Some(field) = problem.slide {
+        // Put sliding nodes exactly on the surface when that keeps what was reached.
+        let mut on = pos.clone();
+        for (p, dof) in on.iter_mut().zip(&problem.dofs) {
+            if let Dof::Surface { x0 } = *dof {
+                let c = field.query(*p).closest;
+                let off = [c[0] - x0[0], c[1] - x0[1], c[2] - x0[2]];
+                if c.iter().all(|v| v.is_finite())
+                    && (off[0] * off[0] + off[1] * off[1] + off[2] * off[2]).sqrt() <= r
+                {
+                    *p = c;
+                }
+            }
+        }
+        let (j, st) = problem.judge(&on);
+        if j.invalid <= end.invalid && (j.invalid > 0 || j.others_ok || !end.others_ok) {
+            (pos, end, end_states) = (on, j, st);
+        }
+    }
     let keep = match goal {
         Goal::Validity => {
             end.invalid < start.invalid

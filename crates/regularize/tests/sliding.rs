@@ -1,0 +1,95 @@
+//! Surface nodes that slide on the patient surface (a distance field).
+
+#![allow(clippy::needless_range_loop)]
+
+mod support;
+
+use meshmatch_field::{DistanceField, Hit};
+use meshmatch_mesh::{certify, quality};
+use meshmatch_regularize::{Params, regularize, regularize_sliding};
+use support::{Fill, block, boundary_nodes};
+
+/// The surface of the axis-aligned box `[lo, hi]`: signed distance (negative inside).
+struct BoxSurface {
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+impl DistanceField for BoxSurface {
+    fn query(&self, x: [f64; 3]) -> Hit {
+        let inside = (0..3).all(|k| x[k] >= self.lo[k] && x[k] <= self.hi[k]);
+        if inside {
+            // Nearest face.
+            let (mut best, mut axis, mut upper) = (f64::INFINITY, 0, false);
+            for k in 0..3 {
+                for (d, up) in [(x[k] - self.lo[k], false), (self.hi[k] - x[k], true)] {
+                    if d < best {
+                        (best, axis, upper) = (d, k, up);
+                    }
+                }
+            }
+            let mut closest = x;
+            closest[axis] = if upper { self.hi[axis] } else { self.lo[axis] };
+            let mut gradient = [0.0; 3];
+            gradient[axis] = if upper { 1.0 } else { -1.0 };
+            Hit { distance: -best, closest, gradient, index: 0 }
+        } else {
+            let closest: [f64; 3] = std::array::from_fn(|k| x[k].clamp(self.lo[k], self.hi[k]));
+            let d = [x[0] - closest[0], x[1] - closest[1], x[2] - closest[2]];
+            let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            Hit { distance: l, closest, gradient: d.map(|v| v / l), index: 0 }
+        }
+    }
+}
+
+/// Two nodes of the top face of a 6 x 5 x 4 hex block are pushed along the
+/// face, past their neighbours: the top quads fold. Held within r of where
+/// the matching put them, the repair moves surface nodes off the surface;
+/// sliding on it, they end on the surface (to 1e-9) and every element is
+/// certified valid with scaled Jacobian above 0.2.
+#[test]
+fn sliding_surface_nodes_repair_a_fold_along_the_surface_and_stay_on_it() {
+    let mut mesh = block(Fill::Hex, [6, 5, 4], 1.0);
+    let top = |i: usize, j: usize| (4 * 6 + j) * 7 + i;
+    for (i, j) in [(2, 2), (4, 3)] {
+        mesh.points[top(i, j)][0] += 1.3;
+    }
+    let surface = BoxSurface { lo: [0.0; 3], hi: [6.0, 5.0, 4.0] };
+    let params = Params::default();
+    let on = boundary_nodes(&mesh);
+    let off_surface = |points: &[[f64; 3]]| {
+        (0..mesh.n_points())
+            .filter(|&i| on[i])
+            .map(|i| surface.query(points[i]).distance.abs())
+            .fold(0.0, f64::max)
+    };
+    // Held within r of the matched positions, the repair moves surface nodes off the surface.
+    let held = regularize(&mesh, &params).unwrap_or_else(|e| panic!("held: {e}"));
+    let held_off = off_surface(&held.points);
+    println!("held within r: valid, largest distance of a surface node to the surface {held_off:.3}");
+    assert!(held_off > 1e-3);
+
+    let out =
+        regularize_sliding(&mesh, None, None, &surface, &params).unwrap_or_else(|e| panic!("sliding: {e}"));
+    let r = &out.report;
+    println!(
+        "sliding: invalid {} -> {}, min scaled Jacobian {:.3} -> {:.3}, largest surface move {:.3} (r = {:.3})",
+        r.invalid_before,
+        r.invalid_after,
+        r.min_scaled_jacobian_before,
+        r.min_scaled_jacobian_after,
+        r.max_surface_move,
+        r.surface_radius
+    );
+    assert_eq!(r.invalid_after, 0);
+    for e in 0..mesh.n_cells() {
+        let c = mesh.element_coords_in(e, &out.points);
+        let cert = certify::certify(c.kind, c.as_slice(), &certify::CertifyParams::default());
+        assert_eq!(cert.validity, certify::Validity::Valid, "element {e}");
+        assert!(quality::scaled_jacobian(c.kind, c.as_slice()) > 0.2, "element {e}");
+    }
+    // Every surface node is on the patient surface.
+    let worst = off_surface(&out.points);
+    println!("largest distance of a surface node to the surface: {worst:e}");
+    assert!(worst < 1e-9, "a surface node is {worst} off the surface");
+}
