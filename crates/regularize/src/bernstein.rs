@@ -10,6 +10,8 @@ use std::sync::OnceLock;
 
 use meshmatch_mesh::{CellType, MAX_NODES, shape};
 
+use crate::corner_tets::{cross, sub};
+
 /// Largest number of Lagrange points (hex8).
 pub(crate) const MAX_POINTS: usize = 27;
 /// Largest number of nodes of a linear kind.
@@ -112,7 +114,6 @@ fn adjoint(kind: CellType, v: &mut [f64]) {
 /// (the edge vectors interpolated bilinearly over the other two directions).
 #[inline]
 fn hex_columns(x: &[[f64; 3]]) -> [[[f64; 3]; 3]; 27] {
-    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
     let avg = |a: [f64; 3], b: [f64; 3]| [(a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5, (a[2] + b[2]) * 0.5];
     // Values on a 3x3 grid (index a + 3b) of two directions from the four edge vectors.
     let field = |e00: [f64; 3], e10: [f64; 3], e01: [f64; 3], e11: [f64; 3]| {
@@ -132,10 +133,6 @@ fn hex_columns(x: &[[f64; 3]]) -> [[[f64; 3]; 3]; 27] {
         }
     }
     out
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 /// detJ and `d detJ / d J[a][b]` (stored `[a][b]`) from the columns of J.
