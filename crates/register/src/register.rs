@@ -125,7 +125,7 @@ pub struct Options {
     pub smoothness: f64,
     /// λ of the bending energy ∫|∇²u|² in R(S) (dimensionless, see docs/registration.md).
     pub bending: f64,
-    /// Lower bound ε on det ∇S at the sample points (0 disables the fold penalty).
+    /// Lower bound ε on det(∇W·∇S) (det ∇T over s³) at the fold samples; 0 disables the penalty.
     pub fold_bound: f64,
     /// Weight of the fold penalty.
     pub fold_weight: f64,
@@ -198,7 +198,7 @@ pub struct StageReport {
     pub seconds: f64,
     /// Why the last LM round stopped.
     pub stop: StopReason,
-    /// Smallest det ∇S over the fold sample points (spline stages).
+    /// Smallest det(∇W·∇S) (det ∇T over the similarity's s³) over the fold samples (spline stages).
     pub min_det: Option<f64>,
     /// Octree leaves (spline stages).
     pub leaves: Option<usize>,

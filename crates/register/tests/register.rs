@@ -164,6 +164,16 @@ fn affine_and_quadratic_warps_are_recovered() {
     assert_eq!(reg.stages.last().unwrap().params, 30);
 }
 
+/// RMS distance between corresponding points.
+fn node_rms(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    let sum: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2))
+        .sum();
+    (sum / b.len().max(1) as f64).sqrt()
+}
+
 fn femur_truth(atlas: &meshmatch_mesh::Mesh) -> meshmatch_synth::Deformation {
     use meshmatch_synth::Deformation;
     let head = atlas.node_sets["head_end"].iter().fold([0.0; 3], |a, &i| {
@@ -227,15 +237,7 @@ fn bend_and_bulge_of_a_femur_are_recovered() {
     let surf = true_surface(&atlas, &truth);
     let d: Vec<f64> = nodes.iter().map(|&i| surf.query(fitted.points[i]).distance).collect();
     let rms_surface = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
-    let true_nodes = truth.apply_all(&atlas.points);
-    let rms_nodes = (fitted
-        .points
-        .iter()
-        .zip(&true_nodes)
-        .map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2))
-        .sum::<f64>()
-        / true_nodes.len() as f64)
-        .sqrt();
+    let rms_nodes = node_rms(&fitted.points, &truth.apply_all(&atlas.points));
     let report: Vec<String> = reg
         .stages
         .iter()
@@ -519,13 +521,7 @@ fn face_fit(opts: &Options) -> (f64, usize, Vec<String>, Vec<f64>) {
     let reg = register(&case.atlas.points, &terms, opts).unwrap();
     let truth = case.truth.apply_all(&case.atlas.points);
     let fit = Transform::Composite(reg.transform.clone()).apply_all(&case.atlas.points);
-    let rms = (fit
-        .iter()
-        .zip(&truth)
-        .map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2))
-        .sum::<f64>()
-        / truth.len() as f64)
-        .sqrt();
+    let rms = node_rms(&fit, &truth);
     for s in &reg.stages {
         eprintln!(
             "  {:<12} {:>6} params {:>3} it rms {:.3} mean {:.3} {:.2}s leaves {:?}",
