@@ -575,7 +575,13 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
         let mut matched = atlas.clone();
         matched.points = matched_points.clone();
         let (points, reg_report, failed) =
-            match meshmatch_regularize::regularize_with_rest(&matched, Some(&atlas.points), &params) {
+            // The quality of the matched mesh is already known: the regulariser need not scan it again.
+            match meshmatch_regularize::regularize_with_quality(
+                &matched,
+                Some(&atlas.points),
+                Some(&q_matched),
+                &params,
+            ) {
                 Ok(r) => (r.points, r.report, Vec::new()),
                 Err(meshmatch_regularize::Error::NotValid { elements, partial, .. }) => {
                     if !job.allow_invalid {
