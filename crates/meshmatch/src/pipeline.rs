@@ -536,6 +536,8 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
             sigma: None,
         })
         .collect();
+    // The fold penalty acts at sample points inside the elements (centroids and corner-tet centroids).
+    opts.fold_samples = meshmatch_register::fold_samples(atlas);
     let registration = register(&atlas.points, &match_terms, &opts)?;
     for s in &registration.stages {
         progress.end(
