@@ -9,7 +9,9 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, Mat, MatMut, Par, Side};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 
 use crate::Error;
 
@@ -63,7 +65,10 @@ pub struct Structure {
     row_idx: Vec<usize>,
     diag: Vec<usize>,
     templates: Vec<Vec<u32>>,
-    template_pos: Vec<Vec<u32>>,
+    /// Per template, its slot in `slot_pos` (templates with equal column lists share one).
+    template_slot: Vec<u32>,
+    /// Per distinct column list, the H position of each of its pairs.
+    slot_pos: Vec<Vec<u32>>,
 }
 
 impl Structure {
@@ -91,8 +96,29 @@ impl Structure {
             }
             col_ptr.push(row_idx.len());
         }
-        let mut s = Structure { n, col_ptr, row_idx, diag, templates: Vec::new(), template_pos: Vec::new() };
-        s.template_pos = templates.iter().map(|t| s.pair_positions(t)).collect();
+        let mut s = Structure {
+            n,
+            col_ptr,
+            row_idx,
+            diag,
+            templates: Vec::new(),
+            template_slot: Vec::new(),
+            slot_pos: Vec::new(),
+        };
+        // Rows of points in the same leaf share a column list: their positions are found once.
+        let mut slot_of: HashMap<&[u32], u32> = HashMap::with_capacity(templates.len() / 4);
+        let mut distinct: Vec<&[u32]> = Vec::new();
+        let template_slot = templates
+            .iter()
+            .map(|t| {
+                *slot_of.entry(t.as_slice()).or_insert_with(|| {
+                    distinct.push(t.as_slice());
+                    (distinct.len() - 1) as u32
+                })
+            })
+            .collect();
+        s.slot_pos = distinct.par_iter().map(|t| s.pair_positions(t)).collect();
+        s.template_slot = template_slot;
         s.templates = templates;
         s
     }
@@ -409,7 +435,7 @@ fn assemble(
                     && (t as usize) < s.templates.len()
                     && s.templates[t as usize] == jac.cols[a..b]
                 {
-                    let pos = &s.template_pos[t as usize];
+                    let pos = &s.slot_pos[s.template_slot[t as usize] as usize];
                     let mut k = 0;
                     for p in a..b {
                         let vp = jac.vals[p];
