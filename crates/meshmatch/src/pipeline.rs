@@ -384,12 +384,20 @@ fn octree_map(
         return Err(Error::Option(format!("field.octree_eps {} (must be > 0 mm)", settings.octree_eps)));
     }
     let defaults = OctreeParams::default();
+    let cloud = patient.triangles.is_empty();
     let min_cell = match settings.octree_min_cell {
         Some(c) => c,
-        None if patient.triangles.is_empty() => median_spacing(&patient.vertices).max(defaults.min_cell),
+        None if cloud => median_spacing(&patient.vertices).max(defaults.min_cell),
         None => defaults.min_cell,
     };
-    let params = OctreeParams { eps: settings.octree_eps, min_cell, ..defaults };
+    // Interpolation over cells of a point cloud's spacing cannot be closer than about half of it
+    // (a cusp at every point): asking more would refine every cell near the data to `min_cell`.
+    let eps = if cloud && settings.octree_min_cell.is_none() {
+        settings.octree_eps.max(0.5 * min_cell)
+    } else {
+        settings.octree_eps
+    };
+    let params = OctreeParams { eps, min_cell, ..defaults };
     let t = Instant::now();
     let map = OctreeMap::build(field, &params)
         .map_err(|e| Error::Option(format!("field.kind = octree: building the octree map: {e}")))?;
