@@ -11,32 +11,13 @@ use meshmatch_mesh::{CellType, Mesh};
 
 fn grid(n: usize) -> Mesh {
     let p = n + 1;
-    let mut pts = Vec::with_capacity(p * p * p);
-    for k in 0..p {
-        for j in 0..p {
-            for i in 0..p {
-                pts.push([i as f64 * 0.5, j as f64 * 0.5 + 1e-3 * i as f64, k as f64 * 0.5]);
-            }
-        }
+    let (mut pts, cubes) = meshmatch_synth::cube_grid([n; 3], 0.5);
+    for (q, x) in pts.iter_mut().enumerate() {
+        x[1] += 1e-3 * (q % p) as f64;
     }
     let mut m = Mesh::new(pts);
-    let id = |i: usize, j: usize, k: usize| i + p * (j + p * k);
-    for k in 0..n {
-        for j in 0..n {
-            for i in 0..n {
-                let c = [
-                    id(i, j, k),
-                    id(i + 1, j, k),
-                    id(i + 1, j + 1, k),
-                    id(i, j + 1, k),
-                    id(i, j, k + 1),
-                    id(i + 1, j, k + 1),
-                    id(i + 1, j + 1, k + 1),
-                    id(i, j + 1, k + 1),
-                ];
-                m.push_cell_with_material(CellType::Hex8, &c, 1 + (k * 2 / n) as i32);
-            }
-        }
+    for (q, c) in cubes.iter().enumerate() {
+        m.push_cell_with_material(CellType::Hex8, c, 1 + (q / (n * n) * 2 / n) as i32);
     }
     m.element_sets.insert("bottom".into(), (0..n * n).collect());
     m.node_sets.insert("base".into(), (0..p * p).collect());

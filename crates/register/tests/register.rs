@@ -365,37 +365,15 @@ fn bad_input_is_an_error() {
 /// A slab of `n[0] × n[1] × n[2]` hex8 cubes of edge `h`, with node sets "top" and "bottom".
 fn slab(n: [usize; 3], h: f64) -> meshmatch_mesh::Mesh {
     use meshmatch_mesh::{CellType, Mesh};
-    let [nx, ny, nz] = n;
-    let id = |i: usize, j: usize, k: usize| (k * (ny + 1) + j) * (nx + 1) + i;
-    let mut points = Vec::new();
-    for k in 0..=nz {
-        for j in 0..=ny {
-            for i in 0..=nx {
-                points.push([i as f64 * h, j as f64 * h, k as f64 * h]);
-            }
-        }
-    }
+    let (points, cubes) = meshmatch_synth::cube_grid(n, h);
     let mut mesh = Mesh::new(points);
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                let c = [
-                    id(i, j, k),
-                    id(i + 1, j, k),
-                    id(i + 1, j + 1, k),
-                    id(i, j + 1, k),
-                    id(i, j, k + 1),
-                    id(i + 1, j, k + 1),
-                    id(i + 1, j + 1, k + 1),
-                    id(i, j + 1, k + 1),
-                ];
-                mesh.push_cell(CellType::Hex8, &c);
-            }
-        }
+    for c in &cubes {
+        mesh.push_cell(CellType::Hex8, c);
     }
-    let layer = |k: usize| (0..=ny).flat_map(|j| (0..=nx).map(move |i| id(i, j, k))).collect::<Vec<_>>();
+    let per_layer = (n[0] + 1) * (n[1] + 1);
+    let layer = |k: usize| (k * per_layer..(k + 1) * per_layer).collect::<Vec<_>>();
     mesh.node_sets.insert("bottom".into(), layer(0));
-    mesh.node_sets.insert("top".into(), layer(nz));
+    mesh.node_sets.insert("top".into(), layer(n[2]));
     mesh
 }
 

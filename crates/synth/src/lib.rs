@@ -26,6 +26,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod block;
 mod boundary;
 mod case;
 mod deform;
@@ -34,6 +35,7 @@ mod face;
 mod femur;
 mod patient;
 
+pub use block::cube_grid;
 pub use boundary::{boundary_faces, faces_in_node_set};
 pub use case::{Case, PatientData, face_case, femur_case};
 pub use deform::{Deformation, rotation_about};

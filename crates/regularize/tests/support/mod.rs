@@ -20,49 +20,25 @@ pub enum Fill {
 
 /// A block of `nx * ny * nz` cubes of edge `h` filled with `fill`.
 pub fn block(fill: Fill, n: [usize; 3], h: f64) -> Mesh {
-    let [nx, ny, nz] = n;
-    let id = |i: usize, j: usize, k: usize| (k * (ny + 1) + j) * (nx + 1) + i;
-    let mut points = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
-    for k in 0..=nz {
-        for j in 0..=ny {
-            for i in 0..=nx {
-                points.push([i as f64 * h, j as f64 * h, k as f64 * h]);
-            }
-        }
-    }
+    let (points, cubes) = meshmatch_synth::cube_grid(n, h);
     let mut mesh = Mesh::new(points);
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                let c = [
-                    id(i, j, k),
-                    id(i + 1, j, k),
-                    id(i + 1, j + 1, k),
-                    id(i, j + 1, k),
-                    id(i, j, k + 1),
-                    id(i + 1, j, k + 1),
-                    id(i + 1, j + 1, k + 1),
-                    id(i, j + 1, k + 1),
-                ];
-                let wedge_column = match fill {
-                    Fill::Wedge => true,
-                    Fill::Mixed => (i * 7 + j * 3) % 4 == 0,
-                    _ => false,
-                };
-                if fill == Fill::Tet {
-                    // Kuhn: the six paths from corner 0 to corner 6 along the axes.
-                    for t in
-                        [[0, 1, 2, 6], [0, 2, 3, 6], [0, 3, 7, 6], [0, 7, 4, 6], [0, 4, 5, 6], [0, 5, 1, 6]]
-                    {
-                        push_oriented(&mut mesh, CellType::Tet4, &t.map(|l| c[l]));
-                    }
-                } else if wedge_column {
-                    push_oriented(&mut mesh, CellType::Wedge6, &[c[0], c[1], c[2], c[4], c[5], c[6]]);
-                    push_oriented(&mut mesh, CellType::Wedge6, &[c[0], c[2], c[3], c[4], c[6], c[7]]);
-                } else {
-                    mesh.push_cell(CellType::Hex8, &c);
-                }
+    for (q, &c) in cubes.iter().enumerate() {
+        let (i, j) = (q % n[0], (q / n[0]) % n[1]);
+        let wedge_column = match fill {
+            Fill::Wedge => true,
+            Fill::Mixed => (i * 7 + j * 3) % 4 == 0,
+            _ => false,
+        };
+        if fill == Fill::Tet {
+            // Kuhn: the six paths from corner 0 to corner 6 along the axes.
+            for t in [[0, 1, 2, 6], [0, 2, 3, 6], [0, 3, 7, 6], [0, 7, 4, 6], [0, 4, 5, 6], [0, 5, 1, 6]] {
+                push_oriented(&mut mesh, CellType::Tet4, &t.map(|l| c[l]));
             }
+        } else if wedge_column {
+            push_oriented(&mut mesh, CellType::Wedge6, &[c[0], c[1], c[2], c[4], c[5], c[6]]);
+            push_oriented(&mut mesh, CellType::Wedge6, &[c[0], c[2], c[3], c[4], c[6], c[7]]);
+        } else {
+            mesh.push_cell(CellType::Hex8, &c);
         }
     }
     mesh
