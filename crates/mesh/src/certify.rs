@@ -226,9 +226,10 @@ fn min_of(v: &[f64]) -> f64 {
     v.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
-/// `det J` of a hex8 at the 27 points `(i, j, k) / 2`, index `i + 3j + 9k`.
+/// The columns `(dx/dr, dx/ds, dx/dt)` of a hex8's Jacobian at the 27 points `(i, j, k) / 2`,
+/// index `i + 3j + 9k` (each edge vector interpolated bilinearly over the other two directions).
 #[inline]
-pub(crate) fn hex8_values(x: &[[f64; 3]]) -> [f64; 27] {
+pub fn hex8_jacobian_columns(x: &[[f64; 3]]) -> [[[f64; 3]; 3]; 27] {
     let avg = |a: [f64; 3], b: [f64; 3]| [(a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5, (a[2] + b[2]) * 0.5];
     // Bilinear edge-vector fields on a 3x3 grid of the two other directions.
     let field = |e00: [f64; 3], e10: [f64; 3], e01: [f64; 3], e11: [f64; 3]| {
@@ -241,16 +242,21 @@ pub(crate) fn hex8_values(x: &[[f64; 3]]) -> [f64; 27] {
     let xr = field(sub(x[1], x[0]), sub(x[2], x[3]), sub(x[5], x[4]), sub(x[6], x[7]));
     let xs = field(sub(x[3], x[0]), sub(x[2], x[1]), sub(x[7], x[4]), sub(x[6], x[5]));
     let xt = field(sub(x[4], x[0]), sub(x[5], x[1]), sub(x[7], x[3]), sub(x[6], x[2]));
-    let mut out = [0.0; 27];
+    let mut out = [[[0.0; 3]; 3]; 27];
     for k in 0..3 {
-        for i in 0..3 {
-            let c = |j: usize| cross(xs[i + 3 * k], xt[i + 3 * j]);
-            for j in 0..3 {
-                out[i + 3 * j + 9 * k] = dot(xr[j + 3 * k], c(j));
+        for j in 0..3 {
+            for i in 0..3 {
+                out[i + 3 * j + 9 * k] = [xr[j + 3 * k], xs[i + 3 * k], xt[i + 3 * j]];
             }
         }
     }
     out
+}
+
+/// `det J` of a hex8 at the 27 points `(i, j, k) / 2`, index `i + 3j + 9k`.
+#[inline]
+pub(crate) fn hex8_values(x: &[[f64; 3]]) -> [f64; 27] {
+    hex8_jacobian_columns(x).map(|[r, s, t]| dot(r, cross(s, t)))
 }
 
 /// `det J` of a wedge6 at triangle vertex v and t = k/2, index `3v + k`.

@@ -10,7 +10,7 @@ use std::sync::OnceLock;
 
 use meshmatch_mesh::{CellType, MAX_NODES, shape};
 
-use crate::corner_tets::{cross, sub};
+use crate::corner_tets::cross;
 
 /// Largest number of Lagrange points (hex8).
 pub(crate) const MAX_POINTS: usize = 27;
@@ -110,31 +110,6 @@ fn adjoint(kind: CellType, v: &mut [f64]) {
     }
 }
 
-/// For a hex8: `(dx/dr, dx/ds, dx/dt)` at the 27 points `(i, j, k) / 2`, index `i + 3j + 9k`
-/// (the edge vectors interpolated bilinearly over the other two directions).
-#[inline]
-fn hex_columns(x: &[[f64; 3]]) -> [[[f64; 3]; 3]; 27] {
-    let avg = |a: [f64; 3], b: [f64; 3]| [(a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5, (a[2] + b[2]) * 0.5];
-    // Values on a 3x3 grid (index a + 3b) of two directions from the four edge vectors.
-    let field = |e00: [f64; 3], e10: [f64; 3], e01: [f64; 3], e11: [f64; 3]| {
-        let (m0, m1) = (avg(e00, e10), avg(e01, e11));
-        let (n0, n1, mm) = (avg(e00, e01), avg(e10, e11), avg(m0, m1));
-        [e00, m0, e10, n0, mm, n1, e01, m1, e11]
-    };
-    let xr = field(sub(x[1], x[0]), sub(x[2], x[3]), sub(x[5], x[4]), sub(x[6], x[7]));
-    let xs = field(sub(x[3], x[0]), sub(x[2], x[1]), sub(x[7], x[4]), sub(x[6], x[5]));
-    let xt = field(sub(x[4], x[0]), sub(x[5], x[1]), sub(x[7], x[3]), sub(x[6], x[2]));
-    let mut out = [[[0.0; 3]; 3]; 27];
-    for k in 0..3 {
-        for j in 0..3 {
-            for i in 0..3 {
-                out[i + 3 * j + 9 * k] = [xr[j + 3 * k], xs[i + 3 * k], xt[i + 3 * j]];
-            }
-        }
-    }
-    out
-}
-
 /// detJ and `d detJ / d J[a][b]` (stored `[a][b]`) from the columns of J.
 #[inline(always)]
 fn det_cof_columns(c: &[[f64; 3]; 3]) -> (f64, [[f64; 3]; 3]) {
@@ -188,7 +163,7 @@ pub(crate) fn coefficient_count(kind: CellType) -> usize {
 pub(crate) fn coefficients(kind: CellType, xyz: &[[f64; 3]], out: &mut [f64; MAX_POINTS]) -> usize {
     let t = table(kind);
     if kind == CellType::Hex8 {
-        let cols = hex_columns(xyz);
+        let cols = meshmatch_mesh::certify::hex8_jacobian_columns(xyz);
         for (o, c) in out.iter_mut().zip(&cols) {
             *o = c[0][0] * (c[1][1] * c[2][2] - c[1][2] * c[2][1])
                 + c[0][1] * (c[1][2] * c[2][0] - c[1][0] * c[2][2])
@@ -216,7 +191,7 @@ pub(crate) fn accumulate(
     let mut cof = [[[0.0; 3]; 3]; MAX_POINTS];
     let mut b = [0.0; MAX_POINTS];
     if kind == CellType::Hex8 {
-        let cols = hex_columns(xyz);
+        let cols = meshmatch_mesh::certify::hex8_jacobian_columns(xyz);
         for p in 0..27 {
             (b[p], cof[p]) = det_cof_columns(&cols[p]);
         }
