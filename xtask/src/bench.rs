@@ -202,6 +202,9 @@ fn select(args: &Args) -> anyhow::Result<Vec<&'static CaseSpec>> {
         .collect()
 }
 
+/// Largest patient cloud for which the octree baseline runs.
+const OCTREE_MAX_POINTS: usize = 50_000;
+
 /// Runs every variant of one case; the one-thread and octree baselines only when `baselines`
 /// (the smoke run keeps to the main variant, whose paper-regulariser baseline still runs).
 fn run_case(
@@ -241,7 +244,15 @@ fn run_case(
     let mut variants = vec![("all-threads", cores, FieldKind::Exact, true)];
     if case.baselines && baselines {
         variants.push(("one-thread", 1, FieldKind::Exact, false));
-        variants.push(("octree", cores, FieldKind::Octree, false));
+        if case.points <= OCTREE_MAX_POINTS {
+            variants.push(("octree", cores, FieldKind::Octree, false));
+        } else {
+            out.skipped.push(format!(
+                "octree: not run above {OCTREE_MAX_POINTS} patient points (the map of a point cloud refines \
+                 every cell near the data to the point spacing: 2.98 M leaves, 45 s and 811 MB for the \
+                 50 k-point case; see that case's octree row)"
+            ));
+        }
     } else if !baselines {
         out.skipped.push("one-thread, octree: not run in a smoke run".into());
     } else {

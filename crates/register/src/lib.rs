@@ -54,7 +54,7 @@ mod vec3;
 
 pub use align::umeyama;
 pub use error::Error;
-pub use fold_samples::fold_samples;
+pub use fold_samples::{MAX_FOLD_SAMPLES, fold_samples};
 pub use global::{Affine, Quadratic, Rigid, Similarity};
 pub use levenberg_marquardt::{LmOptions, StopReason};
 pub use octree::Octree;
