@@ -64,10 +64,11 @@ pub struct Structure {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     diag: Vec<usize>,
-    templates: Vec<Vec<u32>>,
-    /// Per template, its slot in `slot_pos` (templates with equal column lists share one).
+    /// Per template, its slot (templates with equal column lists share one).
     template_slot: Vec<u32>,
-    /// Per distinct column list, the H position of each of its pairs.
+    /// Per slot, its column list.
+    slot_cols: Vec<Vec<u32>>,
+    /// Per slot, the H position of each pair of its columns.
     slot_pos: Vec<Vec<u32>>,
 }
 
@@ -101,25 +102,24 @@ impl Structure {
             col_ptr,
             row_idx,
             diag,
-            templates: Vec::new(),
             template_slot: Vec::new(),
+            slot_cols: Vec::new(),
             slot_pos: Vec::new(),
         };
         // Rows of points in the same leaf share a column list: their positions are found once.
-        let mut slot_of: HashMap<&[u32], u32> = HashMap::with_capacity(templates.len() / 4);
-        let mut distinct: Vec<&[u32]> = Vec::new();
-        let template_slot = templates
-            .iter()
+        let mut slot_of: HashMap<Vec<u32>, u32> = HashMap::with_capacity(templates.len() / 4);
+        let mut slot_cols: Vec<Vec<u32>> = Vec::new();
+        s.template_slot = templates
+            .into_iter()
             .map(|t| {
-                *slot_of.entry(t.as_slice()).or_insert_with(|| {
-                    distinct.push(t.as_slice());
-                    (distinct.len() - 1) as u32
+                *slot_of.entry(t).or_insert_with_key(|t| {
+                    slot_cols.push(t.clone());
+                    (slot_cols.len() - 1) as u32
                 })
             })
             .collect();
-        s.slot_pos = distinct.par_iter().map(|t| s.pair_positions(t)).collect();
-        s.template_slot = template_slot;
-        s.templates = templates;
+        s.slot_pos = slot_cols.par_iter().map(|t| s.pair_positions(t)).collect();
+        s.slot_cols = slot_cols;
         s
     }
 
@@ -431,11 +431,11 @@ fn assemble(
             for row in 0..jac.n_rows() {
                 let (a, b) = (jac.row_ptr[row], jac.row_ptr[row + 1]);
                 let t = jac.template[row];
-                if t != u32::MAX
-                    && (t as usize) < s.templates.len()
-                    && s.templates[t as usize] == jac.cols[a..b]
+                // u32::MAX (no template) is never an index.
+                if let Some(&slot) = s.template_slot.get(t as usize)
+                    && s.slot_cols[slot as usize] == jac.cols[a..b]
                 {
-                    let pos = &s.slot_pos[s.template_slot[t as usize] as usize];
+                    let pos = &s.slot_pos[slot as usize];
                     let mut k = 0;
                     for p in a..b {
                         let vp = jac.vals[p];
