@@ -369,10 +369,11 @@ impl Term {
     }
 }
 
-/// The octree map of `field` as the settings ask for (`None` for `kind = "exact"`).
+/// The octree map of `field` as the settings ask for (`None` for `kind = "exact"`); `spacing` is
+/// a point cloud's median spacing when the smallest cell is left to default to it.
 fn octree_map(
     field: &dyn DistanceField,
-    patient: &Surface,
+    spacing: Option<f64>,
     settings: &crate::settings::Field,
 ) -> Result<Option<(OctreeMap, OctreeReport)>, Error> {
     match settings.kind.as_str() {
@@ -384,18 +385,15 @@ fn octree_map(
         return Err(Error::Option(format!("field.octree_eps {} (must be > 0 mm)", settings.octree_eps)));
     }
     let defaults = OctreeParams::default();
-    let cloud = patient.triangles.is_empty();
-    let min_cell = match settings.octree_min_cell {
-        Some(c) => c,
-        None if cloud => median_spacing(&patient.vertices).max(defaults.min_cell),
-        None => defaults.min_cell,
-    };
-    // Interpolation over cells of a point cloud's spacing cannot be closer than about half of it
-    // (a cusp at every point): asking more would refine every cell near the data to `min_cell`.
-    let eps = if cloud && settings.octree_min_cell.is_none() {
-        settings.octree_eps.max(0.5 * min_cell)
-    } else {
-        settings.octree_eps
+    let (min_cell, eps) = match (settings.octree_min_cell, spacing) {
+        (Some(c), _) => (c, settings.octree_eps),
+        // Interpolation over cells of a point cloud's spacing cannot be closer than about half of
+        // it (a cusp at every point): asking more would refine every cell near the data to `min_cell`.
+        (None, Some(h)) => {
+            let c = h.max(defaults.min_cell);
+            (c, settings.octree_eps.max(0.5 * c))
+        }
+        (None, None) => (defaults.min_cell, settings.octree_eps),
     };
     let params = OctreeParams { eps, min_cell, ..defaults };
     let t = Instant::now();
@@ -415,15 +413,15 @@ fn octree_map(
     Ok(Some((map, report)))
 }
 
-/// Median distance from a point to its nearest other point, over at most 2,000 samples (mm).
-fn median_spacing(points: &[[f64; 3]]) -> f64 {
-    let Ok(tree) = PointField::new(points.to_vec()) else { return 0.0 };
+/// Median distance from a point of `field` to its nearest other point, over at most 2,000 samples (mm).
+fn median_spacing(field: &PointField) -> f64 {
+    let points = field.points();
     let step = points.len().div_ceil(2000).max(1);
     let mut d: Vec<f64> = points
         .iter()
         .step_by(step)
         .filter_map(|&p| {
-            let near = tree.nearest_n(p, 3);
+            let near = field.nearest_n(p, 3);
             near.iter()
                 .map(|&j| (0..3).map(|k| (p[k] - points[j][k]).powi(2)).sum::<f64>().sqrt())
                 .find(|&d| d > 0.0)
@@ -482,25 +480,24 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
             return Err(Error::EmptyMatch { what: name });
         }
         let field_err = |source| Error::Field { what: name.clone(), source };
-        let field: Box<dyn DistanceField> = if p.surface.triangles.is_empty() {
+        let settings = &job.settings.field;
+        let (field, spacing): (Box<dyn DistanceField>, Option<f64>) = if p.surface.triangles.is_empty() {
             let points = p.surface.vertices.clone();
-            Box::new(
-                match job.settings.field.point_metric.as_str() {
-                    "plane" => {
-                        PointField::with_estimated_normals(points, job.settings.field.normal_neighbours)
-                    }
-                    "point" => PointField::new(points),
-                    other => {
-                        return Err(Error::Option(format!(
-                            "field.point_metric '{other}' (use plane or point)"
-                        )));
-                    }
+            let cloud = match settings.point_metric.as_str() {
+                "plane" => PointField::with_estimated_normals(points, settings.normal_neighbours),
+                "point" => PointField::new(points),
+                other => {
+                    return Err(Error::Option(format!("field.point_metric '{other}' (use plane or point)")));
                 }
-                .map_err(field_err)?,
-            )
+            }
+            .map_err(field_err)?;
+            let spacing = (settings.kind == "octree" && settings.octree_min_cell.is_none())
+                .then(|| median_spacing(&cloud));
+            (Box::new(cloud), spacing)
         } else {
-            Box::new(SurfaceField::new(&p.surface).map_err(field_err)?)
+            (Box::new(SurfaceField::new(&p.surface).map_err(field_err)?), None)
         };
+        let (octree, octree_report) = octree_map(field.as_ref(), spacing, settings)?.unzip();
         report.inputs.matches.push(MatchInput {
             set: name.clone(),
             patient: p.source.clone(),
@@ -509,12 +506,8 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
             triangles: p.surface.triangles.len(),
             atlas_nodes: nodes.len(),
             weight: p.weight,
-            octree: None,
+            octree: octree_report,
         });
-        let (octree, octree_report) = octree_map(field.as_ref(), &p.surface, &job.settings.field)?.unzip();
-        if let Some(m) = report.inputs.matches.last_mut() {
-            m.octree = octree_report;
-        }
         let faces = faces_within(&boundary, &nodes);
         terms.push(Term { name, nodes, faces, field, octree });
     }
