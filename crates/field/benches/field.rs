@@ -82,6 +82,17 @@ fn surfaces(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("surface_100k_triangles_100k_queries");
     g.sample_size(10).throughput(Throughput::Elements(queries.len() as u64));
+    // Single queries in random order, one thread: no Morton sort, no warm start.
+    let single = |field: &dyn DistanceField| {
+        let mut s = 0.0;
+        for q in &queries {
+            let h = field.query(*q);
+            s += h.distance + h.gradient[0];
+        }
+        s
+    };
+    g.bench_function("exact_triangle_single_1_thread", |b| b.iter(|| black_box(single(&exact))));
+    g.bench_function("octree_map_single_1_thread", |b| b.iter(|| black_box(single(&map))));
     for threads in [1, 2] {
         let p = pool(threads);
         g.bench_function(format!("exact_triangle_batch_{threads}_threads"), |b| {

@@ -29,15 +29,14 @@ pub(crate) const MAX_PRIMITIVES: usize = 1 << 28;
 const F32_CLAMP: f64 = 1e30;
 
 /// An inner node: for up to four children (lane `i` of each array), their box (f32, rounded
-/// outward; `lo[axis][i]`), their bounding cylinder (centre `c`, axis `n`, radius `r`, half
-/// thickness `t`: every point p of the child has |(p − c)·n| ≤ t and |(p − c)×n| ≤ r) and
-/// references to them.
+/// outward; `lo[axis][i]`), their bounding cylinder (centre c = (lo + hi)/2 in f32, the box's centre,
+/// so not stored; axis `n`, radius `r`, half thickness `t`: every point p of the child has
+/// |(p − c)·n| ≤ t and |(p − c)×n| ≤ r) and references to them; 192 bytes, three cache lines.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node {
     lo: [[f32; WIDTH]; 3],
     hi: [[f32; WIDTH]; 3],
-    c: [[f32; WIDTH]; 3],
     n: [[f32; WIDTH]; 3],
     r: [f32; WIDTH],
     t: [f32; WIDTH],
@@ -48,7 +47,6 @@ struct Node {
 const EMPTY_NODE: Node = Node {
     lo: [[f32::NAN; WIDTH]; 3],
     hi: [[f32::NAN; WIDTH]; 3],
-    c: [[f32::NAN; WIDTH]; 3],
     n: [[f32::NAN; WIDTH]; 3],
     r: [f32::NAN; WIDTH],
     t: [f32::NAN; WIDTH],
@@ -163,7 +161,12 @@ fn lower_bounds(n: &Node, q: &Query) -> [f32; WIDTH] {
             d2 = _mm_add_ps(d2, _mm_mul_ps(m, m));
         }
         let Some(margin) = q.margin else { return bytemuck::cast(d2) };
-        let w: [__m128; 3] = std::array::from_fn(|k| _mm_sub_ps(bytemuck::cast(n.c[k]), _mm_set1_ps(q.x[k])));
+        // The centre as `box_centre` computes it: (lo + hi) * 0.5 in f32.
+        let w: [__m128; 3] = std::array::from_fn(|k| {
+            let c =
+                _mm_mul_ps(_mm_add_ps(bytemuck::cast(n.lo[k]), bytemuck::cast(n.hi[k])), _mm_set1_ps(0.5));
+            _mm_sub_ps(c, _mm_set1_ps(q.x[k]))
+        });
         let a: [__m128; 3] = [bytemuck::cast(n.n[0]), bytemuck::cast(n.n[1]), bytemuck::cast(n.n[2])];
         let h =
             _mm_add_ps(_mm_add_ps(_mm_mul_ps(w[0], a[0]), _mm_mul_ps(w[1], a[1])), _mm_mul_ps(w[2], a[2]));
@@ -195,7 +198,7 @@ fn lower_bounds(n: &Node, q: &Query) -> [f32; WIDTH] {
             d2[i] += m * m;
         }
         if let Some(margin) = q.margin {
-            let w: [f32; 3] = std::array::from_fn(|k| n.c[k][i] - q.x[k]);
+            let w: [f32; 3] = std::array::from_fn(|k| (n.lo[k][i] + n.hi[k][i]) * 0.5 - q.x[k]);
             let a = [n.n[0][i], n.n[1][i], n.n[2][i]];
             let h = w[0] * a[0] + w[1] * a[1] + w[2] * a[2];
             let c = [w[1] * a[2] - w[2] * a[1], w[2] * a[0] - w[0] * a[2], w[0] * a[1] - w[1] * a[0]];
@@ -208,23 +211,23 @@ fn lower_bounds(n: &Node, q: &Query) -> [f32; WIDTH] {
     d2
 }
 
-/// The bounding cylinder (centre, axis, radius, half thickness; f32, rounded up) of triangles:
-/// the axis is their area-weighted normal (or z when it vanishes), the centre their box's centre,
-/// padded like the boxes (1e-12 of the largest coordinate) for rounded closest points.
-fn cylinder(tris: &[[[f64; 3]; 3]], slots: &[u32]) -> ([f32; 3], [f32; 3], f32, f32) {
+/// The centre of an f32 box, computed as `lower_bounds` computes it.
+fn box_centre(lo: [f32; 3], hi: [f32; 3]) -> [f32; 3] {
+    std::array::from_fn(|k| (lo[k] + hi[k]) * 0.5)
+}
+
+/// The bounding cylinder (axis, radius, half thickness; f32, rounded up) of triangles about the
+/// centre `c`: the axis is their area-weighted normal (or z when it vanishes), padded like the
+/// boxes (1e-12 of the largest coordinate) for rounded closest points.
+fn cylinder(tris: &[[[f64; 3]; 3]], slots: &[u32], c: [f32; 3]) -> ([f32; 3], f32, f32) {
     let mut sum = [0.0; 3];
-    let mut b = EMPTY;
     for &s in slots {
         let [p, q, r] = tris[s as usize];
         sum = add(sum, cross(sub(q, p), sub(r, p)));
-        for v in [p, q, r] {
-            b = union(&b, &[v, v]);
-        }
     }
     let axis = normalize(sum);
     let axis = if axis == [0.0; 3] { [0.0, 0.0, 1.0] } else { axis };
     let n = axis.map(|a| a as f32);
-    let c: [f32; 3] = std::array::from_fn(|k| (0.5 * (b[0][k] + b[1][k])) as f32);
     let (nd, cd) = (n.map(f64::from), c.map(f64::from));
     let (mut r, mut t, mut coord) = (0.0f64, 0.0f64, 0.0f64);
     for &s in slots {
@@ -241,7 +244,25 @@ fn cylinder(tris: &[[[f64; 3]; 3]], slots: &[u32]) -> ([f32; 3], [f32; 3], f32, 
         let f = v as f32;
         if f64::from(f) < v { f.next_up() } else { f }
     };
-    (c, n, up(r + pad), up(t + pad))
+    (n, up(r + pad), up(t + pad))
+}
+
+/// Asks the cache for the four lines of `node` before the traversal needs them.
+#[inline(always)]
+fn prefetch(node: &Node) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = (node as *const Node).cast::<i8>();
+        // SAFETY: a prefetch is only a hint (it never faults); the four addresses lie inside `node`.
+        unsafe {
+            for line in 0..4 {
+                _mm_prefetch::<_MM_HINT_T0>(p.add(64 * line));
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = node;
 }
 
 /// Bit i set when lane i of `d` is at most `b` (never for NaN lanes).
@@ -413,11 +434,11 @@ impl Build<'_> {
         for (j, &kid) in kids[..count].iter().enumerate() {
             let k = &self.bin[kid as usize];
             let (lo, hi) = to_f32(&k.bounds);
-            let (c, n, r, t) = cylinder(tris, &order[k.first as usize..(k.first + k.count) as usize]);
+            let slots = &order[k.first as usize..(k.first + k.count) as usize];
+            let (n, r, t) = cylinder(tris, slots, box_centre(lo, hi));
             for a in 0..3 {
                 node.lo[a][j] = lo[a];
                 node.hi[a][j] = hi[a];
-                node.c[a][j] = c[a];
                 node.n[a][j] = n[a];
             }
             node.r[j] = r;
@@ -502,6 +523,7 @@ impl Bvh {
                         b32 = bound_f32(bound);
                     }
                 } else {
+                    prefetch(&self.nodes[c as usize]);
                     let mut j = top;
                     while j > pushed && stack[(j - 1) & MASK].1 < d[i] {
                         stack[j & MASK] = stack[(j - 1) & MASK];

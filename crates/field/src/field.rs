@@ -65,11 +65,11 @@ impl Default for Hit {
 
 /// Queries `xs` in Morton (Z-curve) order of the points, so that consecutive queries of a task
 /// touch the same part of a search tree and find it in cache; each result is stored at its own
-/// index, so the output equals the unsorted one bit for bit. Allocates a permutation and a buffer.
+/// index, so the output equals the unsorted one bit for bit. Allocates the permutation only.
 pub(crate) fn query_batch_sorted<F: DistanceField + ?Sized>(field: &F, xs: &[[f64; 3]], out: &mut [Hit]) {
     assert_eq!(xs.len(), out.len(), "query_batch: {} points but {} output slots", xs.len(), out.len());
     let finite = xs.iter().all(|x| x.iter().all(|c| c.is_finite()));
-    if xs.len() < SORT_MIN || !finite {
+    if xs.len() < SORT_MIN || xs.len() > u32::MAX as usize || !finite {
         out.par_chunks_mut(BATCH_CHUNK).zip(xs.par_chunks(BATCH_CHUNK)).for_each(|(out, xs)| {
             for (o, &x) in out.iter_mut().zip(xs) {
                 *o = field.query(x);
@@ -92,19 +92,27 @@ pub(crate) fn query_batch_sorted<F: DistanceField + ?Sized>(field: &F, xs: &[[f6
         })
         .collect();
     order.par_sort_unstable();
-    let mut sorted = vec![Hit::default(); xs.len()];
-    sorted.par_chunks_mut(BATCH_CHUNK).zip(order.par_chunks(BATCH_CHUNK)).for_each(|(hits, order)| {
+    // Each task writes its hits straight to their own indices: `order` is a permutation, so no two
+    // tasks (and no two iterations) write the same slot, and the scatter runs on every thread.
+    let slots = Slots(out.as_mut_ptr());
+    order.par_chunks(BATCH_CHUNK).for_each(|order| {
+        let slots = &slots;
         // Neighbours in Morton order are close: each query starts from the previous one's target.
         let mut hint = usize::MAX;
-        for (h, &(_, i)) in hits.iter_mut().zip(order) {
-            *h = field.query_near(xs[i as usize], hint);
+        for &(_, i) in order {
+            let h = field.query_near(xs[i as usize], hint);
             hint = h.index;
+            // SAFETY: `i < out.len()` (it indexes `xs`, of the same length), and each `i` occurs
+            // once in `order`, so this is the only write to that slot while `out` is borrowed here.
+            unsafe { slots.0.add(i as usize).write(h) };
         }
     });
-    for (h, &(_, i)) in sorted.iter().zip(&order) {
-        out[i as usize] = *h;
-    }
 }
+
+/// The output slots of a sorted batch, written from several threads at distinct indices.
+struct Slots(*mut Hit);
+// SAFETY: the pointer is only used for writes at distinct indices (see `query_batch_sorted`).
+unsafe impl Sync for Slots {}
 
 /// Spreads the low 10 bits of `v` to every third bit (Morton code of one axis).
 fn spread(v: u32) -> u32 {

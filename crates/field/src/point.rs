@@ -164,6 +164,10 @@ impl DistanceField for PointField {
         }
     }
 
+    fn query_batch(&self, xs: &[[f64; 3]], out: &mut [Hit]) {
+        crate::field::query_batch_sorted(self, xs, out);
+    }
+
     fn bounds(&self) -> Option<[[f64; 3]; 2]> {
         Some(crate::vec3::bounds(&self.points))
     }

@@ -116,6 +116,36 @@ fn build_is_identical_at_any_thread_count() {
 }
 
 #[test]
+fn batch_equals_single_queries_bit_for_bit() {
+    let exact = SurfaceField::new(&sphere([0.0; 3], 10.0, 20, 40)).unwrap();
+    let params = OctreeParams { eps: 0.1, padding: 3.0, ..OctreeParams::default() };
+    let map = OctreeMap::build(&exact, &params).unwrap();
+    // Inside and far outside the cube, a non-finite point, and a length that is no multiple of a group.
+    let mut xs = queries(5003, [0.0; 3], 10.0, 5.0, [[-40.0; 3], [40.0; 3]], 4);
+    xs[17] = [f64::NAN, 0.0, 0.0];
+    xs[18] = [0.0, f64::INFINITY, 0.0];
+    let bits = |h: &meshmatch_field::Hit| {
+        let v = [
+            h.distance,
+            h.closest[0],
+            h.closest[1],
+            h.closest[2],
+            h.gradient[0],
+            h.gradient[1],
+            h.gradient[2],
+        ];
+        (v.map(f64::to_bits), h.index)
+    };
+    let batch = map.query_vec(&xs);
+    let outside = xs.iter().filter(|x| x.iter().any(|c| c.abs() > 13.0)).count();
+    assert!(outside > 1000, "{outside} points outside the cube");
+    for (x, b) in xs.iter().zip(&batch) {
+        assert_eq!(bits(b), bits(&map.query(*x)), "at {x:?}");
+    }
+    assert!(batch[17].distance.is_nan() && batch[18].distance.is_nan());
+}
+
+#[test]
 fn bad_parameters_are_rejected() {
     let exact = SurfaceField::new(&cube()).unwrap();
     let bad = OctreeParams { eps: 0.0, ..OctreeParams::default() };
