@@ -88,6 +88,7 @@ pub(crate) fn perturbed(kind: CellType, a: f64) -> Vec<[f64; 3]> {
 }
 
 /// Edge matrix `[x_a - x_i, x_b - x_i, x_c - x_i]` of a corner tet.
+#[inline(always)]
 pub(crate) fn edge_matrix(xyz: &[[f64; 3]], t: &[usize; 4]) -> Mat3 {
     let o = xyz[t[0]];
     [sub(xyz[t[1]], o), sub(xyz[t[2]], o), sub(xyz[t[3]], o)]
@@ -112,6 +113,7 @@ pub(crate) fn inverse(m: &Mat3) -> Option<Mat3> {
 }
 
 /// Product `a * b` of matrices given by columns.
+#[inline(always)]
 pub(crate) fn mul(a: &Mat3, b: &Mat3) -> Mat3 {
     let mut out = [[0.0; 3]; 3];
     for (j, col) in out.iter_mut().enumerate() {

@@ -74,6 +74,23 @@ pub(crate) fn chi(d: f64, eps: f64) -> (f64, f64) {
     (c, dc)
 }
 
+/// Cube root of `x`, for `x > 0` (χ is positive): a bit-level first guess
+/// (about 3% off) and three Halley steps (the error cubes each time), to a
+/// few ulp; libm's `cbrt` is the fallback outside the normal range. Five
+/// times cheaper than libm's (callgrind), and as deterministic.
+#[inline]
+pub(crate) fn cbrt(x: f64) -> f64 {
+    if !(1e-290..=1e290).contains(&x) {
+        return x.cbrt();
+    }
+    let mut y = f64::from_bits(x.to_bits() / 3 + 0x2a9f_7893_782d_a1ce);
+    for _ in 0..3 {
+        let y3 = y * y * y;
+        y *= (y3 + 2.0 * x) / (2.0 * y3 + x);
+    }
+    y
+}
+
 /// Smallest normalised Bernstein coefficient of an element.
 pub(crate) fn min_bernstein(rest: &RestElement, xyz: &[[f64; 3]]) -> f64 {
     let mut b = [0.0; bernstein::MAX_POINTS];
@@ -109,44 +126,46 @@ pub(crate) fn element_energy(
     let mut energy = 0.0;
     let mut dmin = f64::INFINITY;
     for (t, rinv) in tets.iter().zip(&rest.tet_inv) {
-        let dm = edge_matrix(xyz, t);
-        let j = mul(&dm, rinv);
-        let d = det(&j);
+        let j = mul(&edge_matrix(xyz, t), rinv);
+        // Cofactor columns: d det / d J column i = cross(J_{i+1}, J_{i+2}).
+        let b = [cross(j[1], j[2]), cross(j[2], j[0]), cross(j[0], j[1])];
+        let d = j[0][0] * b[0][0] + j[0][1] * b[0][1] + j[0][2] * b[0][2];
         dmin = dmin.min(d);
         let (c, dc) = chi(d, eps);
-        let c13 = c.cbrt();
-        let c23 = c13 * c13;
+        let c13 = cbrt(c);
+        let inv_c23 = 1.0 / (c13 * c13);
+        let inv_c = 1.0 / c;
         let tr = j.iter().map(|col| col[0] * col[0] + col[1] * col[1] + col[2] * col[2]).sum::<f64>();
-        let f = tr / c23;
-        let g = (d * d + 1.0) / c;
+        let f = tr * inv_c23;
+        let g = (d * d + 1.0) * inv_c;
         energy += wt * (f + LAMBDA * g);
         // dE/dJ = 2 J / χ^{2/3} - (1/χ)(2/3 f χ' - 2 λ d + λ g χ') cof(J)
-        let k = (2.0 / 3.0 * f * dc - 2.0 * LAMBDA * d + LAMBDA * g * dc) / c;
+        let k = (2.0 / 3.0 * f * dc - 2.0 * LAMBDA * d + LAMBDA * g * dc) * inv_c;
+        let (a2, kw) = (wt * 2.0 * inv_c23, wt * k);
         let mut gj: Mat3 = [[0.0; 3]; 3];
         for i in 0..3 {
-            let b = cross(j[(i + 1) % 3], j[(i + 2) % 3]);
             for r in 0..3 {
-                gj[i][r] = wt * (2.0 / c23 * j[i][r] - k * b[r]);
+                gj[i][r] = a2 * j[i][r] - kw * b[i][r];
             }
         }
         // J = D R⁻¹, so dE/dD column m = Σ_i gj_i R⁻¹[i][m].
         let mut base = [0.0; 3];
         for m in 0..3 {
-            let mut gd = [0.0; 3];
-            for (i, gji) in gj.iter().enumerate() {
-                let w = rinv[i][m];
-                for r in 0..3 {
-                    gd[r] += gji[r] * w;
-                }
-            }
-            let node = t[m + 1];
+            let (w0, w1, w2) = (rinv[0][m], rinv[1][m], rinv[2][m]);
+            let gd = [
+                gj[0][0] * w0 + gj[1][0] * w1 + gj[2][0] * w2,
+                gj[0][1] * w0 + gj[1][1] * w1 + gj[2][1] * w2,
+                gj[0][2] * w0 + gj[1][2] * w1 + gj[2][2] * w2,
+            ];
+            let node = &mut grad[t[m + 1]];
             for r in 0..3 {
-                grad[node][r] += gd[r];
+                node[r] += gd[r];
                 base[r] += gd[r];
             }
         }
+        let corner = &mut grad[t[0]];
         for r in 0..3 {
-            grad[t[0]][r] -= base[r];
+            corner[r] -= base[r];
         }
     }
     if bernstein {
@@ -215,6 +234,21 @@ mod tests {
             let (_, dmin) = element_energy(&rest, ideal_shape(kind), 1e-10, true, &mut g);
             assert!((dmin - 1.0).abs() < 1e-9, "{kind}: {dmin}");
         }
+    }
+
+    #[test]
+    fn cbrt_matches_libm() {
+        let mut x = 1e-300;
+        while x < 1e300 {
+            for m in [1.0, 1.37, 2.9, 7.77] {
+                let v = x * m;
+                let (got, want) = (cbrt(v), v.cbrt());
+                assert!((got - want).abs() <= 4.0 * f64::EPSILON * want, "{v}: {got} vs {want}");
+            }
+            x *= 13.0;
+        }
+        assert_eq!(cbrt(0.0), 0.0);
+        assert!((cbrt(8.0) - 2.0).abs() <= 4.0 * f64::EPSILON);
     }
 
     #[test]

@@ -177,6 +177,8 @@ fn solve_clusters(
     for c in 0..n_colours {
         let members: Vec<usize> = (0..regions.len()).filter(|&i| colours[i] == c).collect();
         let frozen: &[[f64; 3]] = points;
+        let now: &HashMap<usize, ElementState> = changed;
+        let current = |e: usize| *now.get(&e).unwrap_or(&setup.before[e]);
         let results: Vec<Vec<(Component, Solved)>> = members
             .par_iter()
             .map(|&i| {
@@ -184,7 +186,8 @@ fn solve_clusters(
                 components(mesh, &setup.adj, &regions[i], |n| setup.is_pinned(n))
                     .into_iter()
                     .map(|comp| {
-                        let solved = solve_component(setup, rest, &comp, &own, frozen, goal, target);
+                        let solved =
+                            solve_component(setup, rest, &comp, &own, frozen, &current, goal, target);
                         (comp, solved)
                     })
                     .collect()
@@ -345,13 +348,20 @@ impl Problem<'_> {
         (changed, min_inactive)
     }
 
-    /// The min normalised det over corner tets and active Bernstein coefficients.
-    fn min_det(&self, pos: &[[f64; 3]], active: &[bool]) -> f64 {
+    /// Sets the Bernstein barrier of every element as [`Self::refresh_active`]
+    /// does and returns the min normalised det over corner tets and active
+    /// Bernstein coefficients, in one pass (each element's coefficients once).
+    fn start_activity(&self, pos: &[[f64; 3]], active: &mut [bool]) -> f64 {
         let mut xyz = [[0.0; 3]; MAX_NODES];
         let mut m = f64::INFINITY;
         for (k, rest) in self.rest.iter().enumerate() {
             let n = self.element_xyz(k, pos, &mut xyz);
-            m = m.min(min_det(rest, &xyz[..n], active[k]));
+            let b = min_bernstein(rest, &xyz[..n]);
+            active[k] = b < BETA_ACTIVE;
+            m = m.min(min_det(rest, &xyz[..n], false));
+            if active[k] {
+                m = m.min(b);
+            }
         }
         m
     }
@@ -432,13 +442,16 @@ impl Problem<'_> {
 }
 
 /// Minimises the energy of one component (`own`: the cluster's seeds) and
-/// says whether to keep the result.
+/// says whether to keep the result; `current(e)` is the state of element `e`
+/// at `points` (cached, so no element is certified again before it moves).
+#[allow(clippy::too_many_arguments)]
 fn solve_component(
     setup: &Setup,
     rest_points: Option<&[[f64; 3]]>,
     comp: &Component,
     own: &HashSet<usize>,
     points: &[[f64; 3]],
+    current: &(dyn Fn(usize) -> ElementState + Sync),
     goal: Goal,
     target: f64,
 ) -> Solved {
@@ -453,7 +466,7 @@ fn solve_component(
     for &e in &comp.elements {
         let cur = mesh.element_coords_in(e, points);
         let kind = cur.kind;
-        let state = state_of(kind, cur.as_slice());
+        let state = current(e);
         start_states.push(state);
         let is_seed = own.contains(&e);
         seed.push(is_seed);
@@ -516,8 +529,7 @@ fn solve_component(
     let mut active = vec![false; problem.rest.len()];
     problem.positions(&x, &mut pos);
     let start = problem.summarise(start_states.into_iter());
-    problem.refresh_active(&pos, &mut active);
-    let dmin = problem.min_det(&pos, &active);
+    let dmin = problem.start_activity(&pos, &mut active);
     let mut eps = if dmin > 0.0 { 1e-10 } else { (1e-12 + 0.04 * dmin * dmin).sqrt() };
     let lp = LbfgsParams {
         max_iterations: 60,
