@@ -312,6 +312,7 @@ fn array_bytes(a: &DataArray) -> (&'static str, Vec<u8>) {
 /// then the compressed blocks in base64.
 fn encoded_array(x: &mut String, name: &str, ty: &str, comps: usize, bytes: &[u8]) {
     use base64::Engine as _;
+    use rayon::prelude::*;
     use std::io::Write as _;
     let b64 = base64::engine::general_purpose::STANDARD;
     let mut header: Vec<u64> = vec![bytes.len().div_ceil(BLOCK) as u64, BLOCK as u64];
@@ -319,15 +320,22 @@ fn encoded_array(x: &mut String, name: &str, ty: &str, comps: usize, bytes: &[u8
         0 if !bytes.is_empty() => BLOCK as u64,
         r => r as u64,
     });
-    let mut data = Vec::with_capacity(bytes.len() / 2);
-    for block in bytes.chunks(BLOCK) {
-        let before = data.len();
-        let mut z = flate2::write::ZlibEncoder::new(&mut data, flate2::Compression::new(5));
-        // Writing to a Vec cannot fail.
-        let _ = z.write_all(block);
-        let _ = z.finish();
-        header.push((data.len() - before) as u64);
-    }
+    // The blocks are independent zlib streams: compressed in parallel, concatenated in order, so
+    // the file is byte-identical at any thread count.
+    let blocks: Vec<Vec<u8>> = bytes
+        .par_chunks(BLOCK)
+        .map(|block| {
+            let mut z = flate2::write::ZlibEncoder::new(
+                Vec::with_capacity(block.len() / 2),
+                flate2::Compression::new(1),
+            );
+            // Writing to a Vec cannot fail.
+            let _ = z.write_all(block);
+            z.finish().unwrap_or_default()
+        })
+        .collect();
+    header.extend(blocks.iter().map(|b| b.len() as u64));
+    let data = blocks.concat();
     let header: Vec<u8> = header.iter().flat_map(|h| h.to_le_bytes()).collect();
     let comps = if comps > 1 { format!(" NumberOfComponents=\"{comps}\"") } else { String::new() };
     x.push_str(&format!("<DataArray type=\"{ty}\" Name=\"{}\"{comps} format=\"binary\">\n", escape(name)));

@@ -96,3 +96,25 @@ fn vtp_surface_round_trips() {
     meshmatch_io::write_surface(&s, &path).unwrap();
     assert_eq!(meshmatch_io::read_surface(&path).unwrap(), s);
 }
+
+#[test]
+fn vtu_blocks_compress_to_the_same_bytes_at_any_thread_count() {
+    // 8,000 hex8: every array spans several 32 KiB zlib blocks.
+    let (points, cubes) = meshmatch_synth::cube_grid([20, 20, 20], 1.5);
+    let mut mesh = meshmatch_mesh::Mesh::new(points);
+    for c in &cubes {
+        mesh.push_cell(CellType::Hex8, c);
+    }
+    mesh.point_data.push(DataArray::f64("x", 1, mesh.points.iter().map(|p| p[0] * p[1]).collect()));
+    let dir = tempfile::tempdir().unwrap();
+    let write = |threads: usize| {
+        let path = dir.path().join(format!("t{threads}.vtu"));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| meshmatch_io::write_mesh(&mesh, &path)).unwrap();
+        std::fs::read(&path).unwrap()
+    };
+    let one = write(1);
+    assert!(one.len() > 100_000, "{} bytes", one.len());
+    assert_eq!(write(3), one);
+    assert_eq!(meshmatch_io::read_mesh(&dir.path().join("t3.vtu")).unwrap(), mesh);
+}
