@@ -80,6 +80,15 @@ fn main() {
             process_cpu() - c0,
             map.stats()
         );
+        for _ in 0..3 {
+            let c0 = thread_cpu();
+            let sum: f64 = queries.iter().map(|q| map.query(*q).distance).sum();
+            let dc = thread_cpu() - c0;
+            eprintln!(
+                "octree single queries: {:.1} ns CPU each (checksum {sum})",
+                dc / queries.len() as f64 * 1e9
+            );
+        }
         batch(&map, &queries, "octree");
     }
 }
