@@ -91,6 +91,55 @@ pub(crate) fn cbrt(x: f64) -> f64 {
     y
 }
 
+/// The quality-deficit penalty `w Σ_c max(0, goal - q_c)²` over the corner
+/// tets `c` of an element, `q_c = det(e₁, e₂, e₃) / (|e₁| |e₂| |e₃|)` the
+/// corner's scaled Jacobian, times `2/√3` for wedge6 (then the min over the
+/// corners is Verdict's scaled Jacobian for hex8 and wedge6, as
+/// `meshmatch_mesh::quality` computes it; a close stand-in for tet4 and
+/// pyramid5); adds its gradient to `grad` (per node) and returns it. Only
+/// corners below `goal` contribute, so it acts on the worst corners alone.
+pub(crate) fn quality_deficit(
+    kind: CellType,
+    xyz: &[[f64; 3]],
+    goal: f64,
+    w: f64,
+    grad: &mut [[f64; 3]],
+) -> f64 {
+    let tets = corner_tets(kind).expect("rest elements exist only for linear kinds");
+    let norm = if kind == CellType::Wedge6 { 2.0 / 3f64.sqrt() } else { 1.0 };
+    let mut sum = 0.0;
+    for t in tets {
+        let e = edge_matrix(xyz, t);
+        let l2 = e.map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        let l = l2[0].sqrt() * l2[1].sqrt() * l2[2].sqrt() / norm;
+        if l.is_nan() || l <= 0.0 {
+            continue;
+        }
+        let c = [cross(e[1], e[2]), cross(e[2], e[0]), cross(e[0], e[1])];
+        let q = (e[0][0] * c[0][0] + e[0][1] * c[0][1] + e[0][2] * c[0][2]) / l;
+        if q.is_nan() || q >= goal {
+            continue;
+        }
+        let s = goal - q;
+        sum += w * s * s;
+        // dq/de_i = c_i / l - q e_i / |e_i|²; d penalty / dq = -2 w s.
+        let dp = -2.0 * w * s;
+        let mut base = [0.0; 3];
+        for i in 0..3 {
+            let node = &mut grad[t[i + 1]];
+            for r in 0..3 {
+                let g = dp * (c[i][r] / l - q * e[i][r] / l2[i]);
+                node[r] += g;
+                base[r] += g;
+            }
+        }
+        for r in 0..3 {
+            grad[t[0]][r] -= base[r];
+        }
+    }
+    sum
+}
+
 /// Smallest normalised Bernstein coefficient of an element.
 pub(crate) fn min_bernstein(rest: &RestElement, xyz: &[[f64; 3]]) -> f64 {
     let mut b = [0.0; bernstein::MAX_POINTS];
@@ -221,6 +270,43 @@ mod tests {
                             g[n][r]
                         );
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn quality_deficit_gradient_matches_finite_differences_and_the_mesh_crates_quality() {
+        for kind in [CellType::Tet4, CellType::Pyramid5, CellType::Wedge6, CellType::Hex8] {
+            let mut x = perturbed(kind, 0.13);
+            x[0][2] += 0.3;
+            let q = meshmatch_mesh::quality::scaled_jacobian(kind, &x);
+            let mut g = vec![[0.0; 3]; x.len()];
+            // The corners' min is the mesh crate's scaled Jacobian (its pyramid5
+            // and tet4 definitions differ): the penalty is zero at goals up to it.
+            if matches!(kind, CellType::Hex8 | CellType::Wedge6) {
+                assert_eq!(quality_deficit(kind, &x, q - 1e-9, 3.0, &mut g), 0.0, "{kind}: q {q}");
+                assert!(quality_deficit(kind, &x, q + 1e-6, 3.0, &mut g) > 0.0, "{kind}: q {q}");
+            }
+            let goal = q + 0.3;
+            let mut g = vec![[0.0; 3]; x.len()];
+            let p0 = quality_deficit(kind, &x, goal, 3.0, &mut g);
+            assert!(p0 > 0.0, "{kind}");
+            for n in 0..x.len() {
+                for r in 0..3 {
+                    let h = 1e-6;
+                    let (mut xp, mut xm) = (x.clone(), x.clone());
+                    xp[n][r] += h;
+                    xm[n][r] -= h;
+                    let mut dummy = vec![[0.0; 3]; x.len()];
+                    let fd = (quality_deficit(kind, &xp, goal, 3.0, &mut dummy)
+                        - quality_deficit(kind, &xm, goal, 3.0, &mut dummy))
+                        / (2.0 * h);
+                    assert!(
+                        (fd - g[n][r]).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "{kind} node {n}: {fd} vs {}",
+                        g[n][r]
+                    );
                 }
             }
         }

@@ -9,11 +9,11 @@ use meshmatch_mesh::MAX_NODES;
 use rayon::prelude::*;
 
 use crate::corner_tets::{ideal_shape, mean_edge};
-use crate::energy::{RestElement, chi, element_energy, min_bernstein, min_det};
+use crate::energy::{RestElement, chi, element_energy, min_bernstein, min_det, quality_deficit};
 use crate::lbfgs::{LbfgsParams, minimize_until};
 use crate::region::{Component, clusters, colour, components, grow};
 use crate::setup::{ElementState, Setup, state_of};
-use crate::{Error, Params, Regularized, Strategy};
+use crate::{Error, Params, Regularized, Strategy, validity};
 
 /// Largest number of ε rounds per solve.
 const MAX_ROUNDS: usize = 40;
@@ -29,6 +29,15 @@ const VALID_EXTRA: usize = 20;
 const CONVERGED: f64 = 1e-3;
 /// Weight of the pull of a sliding surface node onto the patient surface.
 const SLIDE_WEIGHT: f64 = 100.0;
+/// Weight of the quality-deficit penalty (quality phase).
+const DEFICIT_WEIGHT: f64 = 50.0;
+/// How far above the target the penalty aims for a quality seed's corners.
+const SEED_MARGIN: f64 = 0.05;
+/// Weight of the penalty on the other elements (stiff: a seed gains only
+/// what its neighbours can give without falling below their floors).
+const OTHER_WEIGHT: f64 = 3000.0;
+/// How far above its floor the penalty aims for the other elements' corners.
+const OTHER_MARGIN: f64 = 0.03;
 /// Weight of the pull of a surface node back to its matched position.
 const SURFACE_WEIGHT: f64 = 0.5;
 
@@ -246,14 +255,23 @@ struct Problem<'a> {
     seed: Vec<bool>,
     /// Per element: the scaled Jacobian it must reach (seeds) or keep (others).
     floor: Vec<f64>,
+    /// Per element: the corner scaled Jacobian the quality-deficit penalty
+    /// aims at (quality phase only: above the floor, with a margin for the seeds).
+    aim: Vec<Option<(f64, f64)>>,
+    /// Per element: its scaled Jacobian at the start of the solve.
+    start_quality: Vec<f64>,
+    /// The target min scaled Jacobian.
+    target: f64,
 }
 
 /// The state of a component's elements at some positions.
 struct Judgement {
     /// Elements not certified valid.
     invalid: usize,
-    /// Min scaled Jacobian over the seeds.
-    seeds_min: f64,
+    /// Sum over the seeds of how far each is below the target.
+    seeds_deficit: f64,
+    /// Every seed at or above the lower of its start value and the target.
+    seeds_kept: bool,
     /// Min scaled Jacobian over all elements.
     min: f64,
     /// Every element other than the seeds at or above its floor.
@@ -306,7 +324,8 @@ impl Problem<'_> {
     fn summarise(&self, states: impl Iterator<Item = ElementState>) -> Judgement {
         let mut j = Judgement {
             invalid: 0,
-            seeds_min: f64::INFINITY,
+            seeds_deficit: 0.0,
+            seeds_kept: true,
             min: f64::INFINITY,
             others_ok: true,
             floors_met: true,
@@ -315,7 +334,8 @@ impl Problem<'_> {
             j.invalid += usize::from(!s.valid);
             j.min = j.min.min(s.quality);
             if self.seed[k] {
-                j.seeds_min = j.seeds_min.min(s.quality);
+                j.seeds_deficit += (self.target - s.quality).max(0.0);
+                j.seeds_kept &= s.quality >= self.start_quality[k].min(self.target);
                 j.floors_met &= s.quality >= self.floor[k];
             } else {
                 j.others_ok &= s.quality >= self.floor[k];
@@ -387,6 +407,9 @@ impl Problem<'_> {
             g[..n].iter_mut().for_each(|v| *v = [0.0; 3]);
             let (e, d) = element_energy(rest, &xyz[..n], eps, active[k], &mut g[..n]);
             energy += e;
+            if let Some((aim, w)) = self.aim[k] {
+                energy += quality_deficit(rest.kind, &xyz[..n], aim, w, &mut g[..n]);
+            }
             dmin = dmin.min(d);
             for (slot, gn) in self.slots[k][..n].iter().zip(&g[..n]) {
                 if let Ok(i) = slot {
@@ -472,14 +495,19 @@ fn solve_component(
         seed.push(is_seed);
         floor.push(if is_seed { target } else { state.quality.min(target) });
         h += mean_edge(kind, cur.as_slice());
+        // A quality seed whose rest shape is itself below the target is
+        // pulled towards the ideal element instead (mean-ratio shape energy).
+        let shape_ok = |xyz: &[[f64; 3]]| {
+            goal != Goal::Quality || !is_seed || validity::scaled_jacobian(kind, xyz) >= target
+        };
         let from_rest = rest_points.and_then(|rp| {
             let r = mesh.element_coords_in(e, rp);
-            RestElement::new(kind, r.as_slice(), cur.as_slice())
+            if shape_ok(r.as_slice()) { RestElement::new(kind, r.as_slice(), cur.as_slice()) } else { None }
         });
         let from_input = || {
             let input = mesh.element_coords(e);
             let s = setup.before[e];
-            if s.valid && s.quality > 0.3 {
+            if s.valid && s.quality > 0.3 && shape_ok(input.as_slice()) {
                 RestElement::new(kind, input.as_slice(), cur.as_slice())
             } else {
                 None
@@ -509,7 +537,30 @@ fn solve_component(
         })
         .collect();
     let r = if setup.surface.is_some() { setup.radius.max(h) } else { setup.radius };
-    let problem = Problem { rest, slots, dofs, h, r, slide: setup.surface, seed, floor };
+    let aim = seed
+        .iter()
+        .zip(&floor)
+        .map(|(&s, &f)| {
+            (goal == Goal::Quality).then_some(if s {
+                (f + SEED_MARGIN, DEFICIT_WEIGHT)
+            } else {
+                (f + OTHER_MARGIN, OTHER_WEIGHT)
+            })
+        })
+        .collect();
+    let problem = Problem {
+        rest,
+        slots,
+        dofs,
+        h,
+        r,
+        slide: setup.surface,
+        seed,
+        floor,
+        aim,
+        start_quality: start_states.iter().map(|s| s.quality).collect(),
+        target,
+    };
     // Starting variables.
     let mut x = vec![0.0; 3 * comp.free.len()];
     for (i, dof) in problem.dofs.iter().enumerate() {
@@ -626,7 +677,15 @@ fn solve_component(
             end.invalid < start.invalid
                 || (end.invalid == start.invalid && end.invalid > 0 && end.min > start.min)
         }
-        Goal::Quality => end.invalid == 0 && end.seeds_min > start.seeds_min && end.others_ok,
+        // Kept when no seed loses (below the target) and their total deficit
+        // shrinks: one seed that no move within reach improves does not
+        // block its cluster's others.
+        Goal::Quality => {
+            end.invalid == 0
+                && end.others_ok
+                && end.seeds_kept
+                && end.seeds_deficit < start.seeds_deficit - 1e-9
+        }
     };
     Solved { positions: pos, iterations: its, keep, states: end_states }
 }

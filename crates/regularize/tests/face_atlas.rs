@@ -109,22 +109,20 @@ fn face_atlas_becomes_valid(strategy: Strategy) {
                     sj(&mesh.points, worst),
                     r.below_quality_after
                 );
-                // Quality phase: every repaired element well inside the valid
-                // set, few below the target, and the mesh's min no lower than
-                // the worst element the matching left intact (an atlas element
-                // with scaled Jacobian 0.009 that no move within r improves).
+                // Quality phase: every repaired element reaches the target
+                // (the quality-deficit penalty; 18 of 319 stayed below it
+                // before), and the mesh's min is no lower than the worst
+                // element the matching left intact (an atlas element with
+                // scaled Jacobian 0.009 that no move within r improves).
                 let intact_min = (0..mesh.n_cells())
                     .filter(|e| damaged.binary_search(e).is_err())
                     .map(|e| sj(&mesh.points, e))
                     .fold(f64::INFINITY, f64::min);
                 assert!(
-                    damaged_min > 0.02,
+                    damaged_min >= params.min_quality,
                     "{strategy}: a repaired element has scaled Jacobian {damaged_min}"
                 );
-                assert!(
-                    10 * damaged_low < damaged.len(),
-                    "{strategy}: {damaged_low} repaired elements below the target"
-                );
+                assert_eq!(damaged_low, 0, "{strategy}: {damaged_low} repaired elements below the target");
                 assert!(r.min_scaled_jacobian_after > r.min_scaled_jacobian_before);
                 assert!(
                     r.min_scaled_jacobian_after >= intact_min - 1e-12,
