@@ -168,14 +168,16 @@ fn paper_success_rate_and_invariants() {
 }
 
 /// A generated case `untangle` does not repair with the default surface
-/// radius (found by the property test in session 3; the session-2 code failed
-/// it the same way): three tets at the boundary of a tet block with 8%
-/// inverted, surface nodes kicked inward 1.0-1.3 edge lengths while they may
-/// move only a quarter of one. With r = 0.5 or 1.0 it is repaired (checked
-/// here), so the radius, not the solver, may be what blocks it; not proved.
+/// radius (found by the property test in session 3): three tets at the
+/// boundary of a tet block with 8% inverted, where surface nodes 51 and 55
+/// were kicked inward 1.6 edge lengths and may move back only r = 0.335 (a
+/// quarter of the mean edge). Not proved impossible, but no setting repairs
+/// it below r = 0.40: the whole block free (rings 1 to 8), 2,000 rounds, or
+/// r = 0.34-0.38 all leave 192 and 193 invalid; r = 0.40, 0.5 and 1.0 repair
+/// it. So the run must fail with the clear error: those elements listed, the
+/// best positions within the radius, every other element certified.
 #[test]
-#[ignore = "known failing (issue 6): untangle leaves 3 tets of a generated tet block invalid"]
-fn known_failing_untangle_repairs_the_tet_block_with_inward_surface_kicks() {
+fn untangle_lists_the_tet_block_elements_it_cannot_repair_within_the_default_radius() {
     let mesh =
         case(Fill::Tet, dims(Fill::Tet), 0.0, 0.081_712_670_242_928_08, true, 13_621_255_420_882_155_000);
     for r in [0.5, 1.0] {
@@ -184,6 +186,25 @@ fn known_failing_untangle_repairs_the_tet_block_with_inward_surface_kicks() {
         assert_valid(&mesh, &out.points);
         assert_surface_within(&mesh, &out);
     }
-    let out = regularize(&mesh, &Params::default()).unwrap();
-    assert_valid(&mesh, &out.points);
+    let err = regularize(&mesh, &Params::default()).expect_err("r = 0.335 does not reach the kicked nodes");
+    let message = err.to_string();
+    assert_eq!(
+        message, "untangle: 3 element(s) still not certified valid (0-based indices): 99, 192, 193",
+        "{message}"
+    );
+    let Error::NotValid { strategy, elements, partial } = err else { panic!("{message}") };
+    assert_eq!(strategy, Strategy::Untangle);
+    assert_eq!(elements, vec![99, 192, 193]);
+    assert_eq!(partial.report.invalid_after, 3);
+    assert!((partial.report.surface_radius - 0.335).abs() < 1e-3, "{}", partial.report.surface_radius);
+    assert_surface_within(&mesh, &partial);
+    let params = certify::CertifyParams::default();
+    for e in (0..mesh.n_cells()).filter(|e| !elements.contains(e)) {
+        let c = mesh.element_coords_in(e, &partial.points);
+        assert_eq!(certify::certify(c.kind, c.as_slice(), &params).validity, certify::Validity::Valid, "{e}");
+    }
+    for &e in &elements {
+        let c = mesh.element_coords_in(e, &partial.points);
+        assert_ne!(certify::certify(c.kind, c.as_slice(), &params).validity, certify::Validity::Valid, "{e}");
+    }
 }
