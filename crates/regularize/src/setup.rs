@@ -24,19 +24,34 @@ pub(crate) struct ElementState {
     pub quality: f64,
 }
 
-/// The state of element `e` at `points`.
+/// Most nodes of a linear kind (hex8).
+const MAX_LINEAR: usize = 8;
+
+/// The state of element `e` (of a linear kind) at `points`.
 pub(crate) fn element_state(mesh: &Mesh, points: &[[f64; 3]], e: usize) -> ElementState {
-    let c = mesh.element_coords_in(e, points);
-    state_of(c.kind, c.as_slice())
+    // Gathers the (at most 8) nodes instead of a whole `ElementCoords` (27 nodes).
+    let nodes = mesh.cell(e);
+    let mut xyz = [[0.0; 3]; MAX_LINEAR];
+    for (dst, &n) in xyz.iter_mut().zip(nodes) {
+        *dst = points[n];
+    }
+    state_of(mesh.cell_types[e], &xyz[..nodes.len().min(MAX_LINEAR)])
 }
 
 /// The state of an element of this kind with these node coordinates.
+///
+/// Certified valid implies positive corners (the corner values are
+/// Bernstein coefficients of `det J`), so the corners are only evaluated
+/// for the elements `certify` does not prove valid.
 pub(crate) fn state_of(kind: CellType, xyz: &[[f64; 3]]) -> ElementState {
+    let quality = validity::scaled_jacobian(kind, xyz);
+    if validity::certified(kind, xyz) {
+        return ElementState { irregular: false, valid: true, quality };
+    }
     let mut d = [0.0; MAX_NODES];
     let n = validity::corner_dets(kind, xyz, &mut d);
     let irregular = d[..n].iter().any(|&v| v.is_nan() || v <= 0.0);
-    let valid = !irregular && validity::certified(kind, xyz);
-    ElementState { irregular, valid, quality: validity::scaled_jacobian(kind, xyz) }
+    ElementState { irregular, valid: false, quality }
 }
 
 /// States of the listed elements, in parallel, in order.
