@@ -236,7 +236,7 @@ pub fn register(atlas: &[[f64; 3]], terms: &[MatchTerm<'_>], opts: &Options) -> 
             composite.rigid = recenter(&s, center);
         }
         Init::PrincipalAxes => {
-            composite.rigid = principal_axes_init(&mut ctx, &composite, &matched, center, mdiag)?;
+            composite.rigid = principal_axes_init(atlas, terms, opts, &composite, &matched, center, mdiag)?;
         }
     }
     ctx.set_pairs(mdiag * composite.rigid.scale, opts.symmetric_weight)?;
@@ -400,10 +400,18 @@ fn refinement(
     Ok(Some(leaf.iter().map(|&l| bad[l]).collect()))
 }
 
+/// Matched atlas nodes per term that the principal-axes screening and refinement use (a hashed
+/// subsample, see [`subsample`]): enough to rank orientations, and the stages after refit on all.
+const INIT_NODES: usize = 4_000;
+
 /// The best principal-axes candidate after short similarity fits of both directions (the
-/// symmetric term is always on here, so that no candidate can win by shrinking onto part of the data).
+/// symmetric term is always on here, so that no candidate can win by shrinking onto part of the
+/// data). The moments take every node and point; the scores and fits take at most [`INIT_NODES`]
+/// matched nodes per term (and the symmetric term's usual stride of the patient points).
 fn principal_axes_init(
-    ctx: &mut Context<'_>,
+    atlas: &[[f64; 3]],
+    terms: &[MatchTerm<'_>],
+    opts: &Options,
     composite: &Composite,
     matched: &[[f64; 3]],
     center: [f64; 3],
@@ -411,17 +419,30 @@ fn principal_axes_init(
 ) -> Result<Similarity, Error> {
     const KEEP: f64 = 0.8;
     const REFINED: usize = 6;
-    let patient: Vec<[f64; 3]> = ctx.terms.iter().flat_map(|t| t.patient_points.iter().copied()).collect();
+    let patient: Vec<[f64; 3]> = terms.iter().flat_map(|t| t.patient_points.iter().copied()).collect();
     if patient.is_empty() {
         return Err(Error::Invalid(
             "principal-axes alignment needs patient points in the match terms".into(),
         ));
     }
-    let short = LmOptions { max_iterations: 8, ..ctx.opts.lm.clone() };
-    let sym_weight = ctx.opts.symmetric_weight.max(1.0);
+    let candidates = principal_axes_candidates(matched, &patient);
+    drop(patient);
+    let sub_terms: Vec<MatchTerm<'_>> = terms
+        .iter()
+        .map(|t| MatchTerm {
+            nodes: subsample(t.nodes.len(), INIT_NODES).into_iter().map(|i| t.nodes[i]).collect(),
+            field: t.field,
+            patient_points: t.patient_points,
+            weight: t.weight,
+            sigma: t.sigma,
+        })
+        .collect();
+    let mut ctx = Context::new(atlas, &sub_terms, opts);
+    let short = LmOptions { max_iterations: 8, ..opts.lm.clone() };
+    let sym_weight = opts.symmetric_weight.max(1.0);
     // Screen every candidate by its score as it stands, then refine the most promising few.
     let mut screened: Vec<(f64, usize, Composite)> = Vec::new();
-    for (k, cand) in principal_axes_candidates(matched, &patient).into_iter().enumerate() {
+    for (k, cand) in candidates.into_iter().enumerate() {
         let mut c = composite.clone();
         c.rigid = recenter(&cand, center);
         ctx.set_pairs(mdiag * c.rigid.scale, sym_weight)?;
@@ -434,7 +455,7 @@ fn principal_axes_init(
         ctx.set_pairs(mdiag * c.rigid.scale, sym_weight)?;
         for _ in 0..2 {
             let masks = ctx.masks(&c, Robust::Trim { keep: KEEP })?;
-            fit_global(ctx, &mut c, Stage::Similarity, &masks, &short)?;
+            fit_global(&ctx, &mut c, Stage::Similarity, &masks, &short)?;
         }
         let score = ctx.score(&c, KEEP)?;
         if best.as_ref().is_none_or(|(b, _)| score < *b) {
@@ -442,6 +463,28 @@ fn principal_axes_init(
         }
     }
     Ok(best.map_or_else(|| composite.rigid.clone(), |b| b.1))
+}
+
+/// At most `cap` of the indices `0..n`, in increasing order: all of them when `n <= cap`, else
+/// those with the `cap` smallest SplitMix64 hashes of the index. Deterministic, and unlike a
+/// stride it cannot alias with a structured numbering (every k-th node of a grid being one row).
+fn subsample(n: usize, cap: usize) -> Vec<usize> {
+    if n <= cap {
+        return (0..n).collect();
+    }
+    let mut keyed: Vec<(u64, usize)> = (0..n).map(|i| (splitmix64(i as u64), i)).collect();
+    keyed.select_nth_unstable(cap);
+    let mut picked: Vec<usize> = keyed[..cap].iter().map(|&(_, i)| i).collect();
+    picked.sort_unstable();
+    picked
+}
+
+/// The SplitMix64 finaliser: a fixed bijective hash of `x`.
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
 }
 
 fn validate(atlas: &[[f64; 3]], terms: &[MatchTerm<'_>], opts: &Options) -> Result<(), Error> {
@@ -549,5 +592,24 @@ fn report(
         stop,
         min_det,
         leaves,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::subsample;
+
+    #[test]
+    fn subsample_keeps_all_below_the_cap_and_spreads_over_a_grid_numbering() {
+        assert_eq!(subsample(5, 8), vec![0, 1, 2, 3, 4]);
+        // A 100 × 100 grid numbered row by row: a stride of 100 would take one column only.
+        let picked = subsample(10_000, 100);
+        assert_eq!(picked.len(), 100);
+        assert!(picked.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(picked, subsample(10_000, 100));
+        let mut columns: Vec<usize> = picked.iter().map(|i| i % 100).collect();
+        columns.sort_unstable();
+        columns.dedup();
+        assert!(columns.len() > 50, "{} distinct columns", columns.len());
     }
 }
