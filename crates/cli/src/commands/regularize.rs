@@ -3,7 +3,10 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use meshmatch_regularize::{Error, Params, Regularized, Report, Strategy, SurfaceNodes, regularize};
+use meshmatch_field::{DistanceField, PointField, SurfaceField};
+use meshmatch_regularize::{
+    Error, Params, Regularized, Report, Strategy, SurfaceNodes, regularize_sliding, regularize_with_quality,
+};
 
 use crate::Global;
 
@@ -28,6 +31,14 @@ pub struct Args {
     /// Target min scaled Jacobian of the quality phase.
     #[arg(long, value_name = "T", default_value_t = 0.2)]
     pub min_quality: f64,
+    /// The atlas the mesh was matched from (same nodes and elements): the rest shape `untangle`
+    /// pulls towards (default: MESH itself).
+    #[arg(long, value_name = "ATLAS")]
+    pub rest: Option<PathBuf>,
+    /// Patient surface or points (same units as MESH): the surface nodes slide on it, within the
+    /// radius, instead of being pulled back to where they start.
+    #[arg(long, value_name = "FILE")]
+    pub patient: Option<PathBuf>,
     /// Write the best mesh reached even when some elements are still invalid (exit code stays 1).
     #[arg(long)]
     pub allow_invalid: bool,
@@ -48,8 +59,15 @@ pub fn run(args: Args, global: &Global) -> anyhow::Result<()> {
         min_quality: args.min_quality,
         ..Params::default()
     };
+    let rest = args.rest.as_deref().map(|path| read_rest(path, &mesh, &args.mesh)).transpose()?;
+    let patient = args.patient.as_deref().map(read_patient).transpose()?;
     let start = std::time::Instant::now();
-    match regularize(&mesh, &params) {
+    let rest = rest.as_deref();
+    let result = match &patient {
+        Some(field) => regularize_sliding(&mesh, rest, None, field.as_ref(), &params),
+        None => regularize_with_quality(&mesh, rest, None, &params),
+    };
+    match result {
         Ok(Regularized { points, report }) => {
             mesh.points = points;
             write(&mesh, &args)?;
@@ -77,6 +95,53 @@ pub fn run(args: Args, global: &Global) -> anyhow::Result<()> {
         }
         Err(e) => Err(e).with_context(|| format!("regularizing {}", args.mesh.display())),
     }
+}
+
+/// The rest shape's node positions from `path`, which must hold the same elements as `mesh`.
+fn read_rest(
+    path: &std::path::Path,
+    mesh: &meshmatch_mesh::Mesh,
+    mesh_path: &std::path::Path,
+) -> anyhow::Result<Vec<[f64; 3]>> {
+    let rest = meshmatch_io::read_mesh(path).with_context(|| format!("reading {}", path.display()))?;
+    if rest.n_points() != mesh.n_points()
+        || rest.cell_types != mesh.cell_types
+        || rest.connectivity != mesh.connectivity
+    {
+        anyhow::bail!(
+            "--rest {} does not hold the elements of {}: {} nodes and {} elements against {} and {}, or other connectivity",
+            path.display(),
+            mesh_path.display(),
+            rest.n_points(),
+            rest.n_cells(),
+            mesh.n_points(),
+            mesh.n_cells()
+        );
+    }
+    if rest.unit != mesh.unit {
+        anyhow::bail!(
+            "--rest {} is in {:?}, {} in {:?}: convert one of them first",
+            path.display(),
+            rest.unit,
+            mesh_path.display(),
+            mesh.unit
+        );
+    }
+    Ok(rest.points)
+}
+
+/// The distance field of the patient's surface (triangles) or points in `path`.
+fn read_patient(path: &std::path::Path) -> anyhow::Result<Box<dyn DistanceField>> {
+    let surface = meshmatch_io::read_surface(path).with_context(|| format!("reading {}", path.display()))?;
+    let field: Box<dyn DistanceField> = if surface.triangles.is_empty() {
+        Box::new(
+            PointField::new(surface.vertices)
+                .with_context(|| format!("patient points {}", path.display()))?,
+        )
+    } else {
+        Box::new(SurfaceField::new(&surface).with_context(|| format!("patient surface {}", path.display()))?)
+    };
+    Ok(field)
 }
 
 fn write(mesh: &meshmatch_mesh::Mesh, args: &Args) -> anyhow::Result<()> {
