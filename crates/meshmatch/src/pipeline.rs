@@ -560,8 +560,9 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
     progress.end("apply", &format!("{} nodes", matched_points.len()));
     let k_out = 1.0 / job.patient_unit.in_mm();
     report.surface_distance.units = job.patient_unit.symbol().into();
-    report.surface_distance.after_registration =
+    let after_registration: Vec<(MatchDistance, Vec<f64>)> =
         terms.iter().zip(&job.patients).map(|(t, p)| term_distance(t, p, &matched_points, k_out)).collect();
+    report.surface_distance.after_registration = after_registration.iter().map(|(m, _)| m.clone()).collect();
 
     // Quality right after matching.
     let t = Instant::now();
@@ -642,8 +643,22 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
     report.quality.output = quality_stats(&q_out, k_out);
     progress.end("certify", &format!("{} element(s) not certified valid", invalid.len()));
 
+    // A term whose nodes the regulariser left in place (its faces are among them) has the same
+    // distances both ways as after registration: only the others are measured again.
+    let after_regularization: Vec<(MatchDistance, Vec<f64>)> = terms
+        .iter()
+        .zip(&job.patients)
+        .zip(after_registration)
+        .map(|((t, p), before)| {
+            if t.nodes.iter().all(|&n| points[n] == matched_points[n]) {
+                before
+            } else {
+                term_distance(t, p, &points, k_out)
+            }
+        })
+        .collect();
     report.surface_distance.after_regularization =
-        terms.iter().zip(&job.patients).map(|(t, p)| term_distance(t, p, &points, k_out)).collect();
+        after_regularization.iter().map(|(m, _)| m.clone()).collect();
 
     // The output mesh with its diagnostics, in the patient's unit.
     let mut mesh = atlas.clone();
@@ -656,11 +671,10 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
     mesh.set_point_array(DataArray::f64("displacement", 3, displacement));
     let mut distance = vec![-1.0; points.len()];
     let mut surface_distances = Vec::new();
-    for t in &terms {
-        let xs: Vec<[f64; 3]> = t.nodes.iter().map(|&n| points[n]).collect();
-        for (&n, h) in t.nodes.iter().zip(t.field.query_vec(&xs)) {
-            distance[n] = h.distance.abs() * k_out;
-            surface_distances.push(distance[n]);
+    for (t, (_, forward)) in terms.iter().zip(&after_regularization) {
+        for (&n, &d) in t.nodes.iter().zip(forward) {
+            distance[n] = d;
+            surface_distances.push(d);
         }
     }
     mesh.set_point_array(DataArray::f64("distance_to_patient", 1, distance));
@@ -702,8 +716,14 @@ pub fn match_atlas(job: &Job, progress: &mut dyn Progress) -> Result<Outcome, Er
     })
 }
 
-/// Distance statistics of one term, both ways, for node positions `points` (mm).
-fn term_distance(term: &Term, patient: &Patient, points: &[[f64; 3]], k_out: f64) -> MatchDistance {
+/// Distance statistics of one term, both ways, for node positions `points` (mm), and the
+/// atlas-to-patient distance of each of its nodes (output unit, in the term's node order).
+fn term_distance(
+    term: &Term,
+    patient: &Patient,
+    points: &[[f64; 3]],
+    k_out: f64,
+) -> (MatchDistance, Vec<f64>) {
     let xs: Vec<[f64; 3]> = term.nodes.iter().map(|&n| points[n]).collect();
     let forward: Vec<f64> = term.field.query_vec(&xs).iter().map(|h| h.distance.abs() * k_out).collect();
     let tris = triangles(&term.faces);
@@ -723,11 +743,12 @@ fn term_distance(term: &Term, patient: &Patient, points: &[[f64; 3]], k_out: f64
             Err(_) => Vec::new(),
         }
     };
-    MatchDistance {
+    let stats = MatchDistance {
         set: term.name.clone(),
         atlas_to_patient: distance_stats(&forward),
         patient_to_atlas: distance_stats(&backward),
-    }
+    };
+    (stats, forward)
 }
 
 /// Mean, RMS, 95th percentile and max of some distances.
