@@ -137,6 +137,37 @@ pub(crate) fn check_labels(path: &Path, what: &str, labels: &[u64]) -> Result<()
 }
 
 /// Writes a file atomically: a temporary file beside the target, then a rename.
+/// Writes the text lines of items `0..n` (`line` appends item i's line, newline included to a
+/// String), formatting blocks of items in parallel and writing them in order: the bytes equal a
+/// sequential write at any thread count.
+pub(crate) fn write_lines(
+    w: &mut impl Write,
+    n: usize,
+    line: impl Fn(&mut String, usize) + Sync,
+) -> std::io::Result<()> {
+    use rayon::prelude::*;
+    const BLOCK: usize = 8192;
+    const BATCH: usize = 32;
+    for start in (0..n).step_by(BLOCK * BATCH) {
+        let end = (start + BLOCK * BATCH).min(n);
+        let texts: Vec<String> = (start..end)
+            .into_par_iter()
+            .step_by(BLOCK)
+            .map(|b| {
+                let mut s = String::with_capacity(32 * BLOCK);
+                for i in b..(b + BLOCK).min(end) {
+                    line(&mut s, i);
+                }
+                s
+            })
+            .collect();
+        for t in texts {
+            w.write_all(t.as_bytes())?;
+        }
+    }
+    Ok(())
+}
+
 pub(crate) fn write_atomic(
     path: &Path,
     body: impl FnOnce(&mut BufWriter<&mut std::fs::File>) -> std::io::Result<()>,

@@ -6,12 +6,13 @@
 //! with `SCALARS`, `VECTORS`, `NORMALS`, `TENSORS`, `FIELD`, and skips
 //! `METADATA` blocks. Writes ASCII version 4.2, every array as a `FIELD` array.
 
+use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
 
 use meshmatch_mesh::{DataArray, DataValues, Mesh, Surface, Unit};
 
-use crate::text::{binary, invalid, syntax, write_atomic};
+use crate::text::{binary, invalid, syntax, write_atomic, write_lines};
 use crate::vtk_common::{VtkData, pack};
 use crate::{Error, Warning};
 
@@ -551,10 +552,13 @@ fn write_arrays(w: &mut impl Write, arrays: &[DataArray]) -> std::io::Result<()>
         match &a.values {
             DataValues::F64(v) => {
                 writeln!(w, "{} {} {tuples} double", encode_name(&a.name), a.components)?;
-                for chunk in v.chunks(a.components.max(1)) {
-                    let s: Vec<String> = chunk.iter().map(|x| format!("{x:?}")).collect();
-                    writeln!(w, "{}", s.join(" "))?;
-                }
+                let c = a.components.max(1);
+                write_lines(w, tuples, |s, t| {
+                    for (j, x) in v[t * c..(t + 1) * c].iter().enumerate() {
+                        let _ = write!(s, "{}{x:?}", if j > 0 { " " } else { "" });
+                    }
+                    s.push('\n');
+                })?;
             }
             DataValues::I64(v) => {
                 let small = v.iter().all(|&x| i32::try_from(x).is_ok());
@@ -565,10 +569,13 @@ fn write_arrays(w: &mut impl Write, arrays: &[DataArray]) -> std::io::Result<()>
                     a.components,
                     if small { "int" } else { "vtktypeint64" }
                 )?;
-                for chunk in v.chunks(a.components.max(1)) {
-                    let s: Vec<String> = chunk.iter().map(|x| x.to_string()).collect();
-                    writeln!(w, "{}", s.join(" "))?;
-                }
+                let c = a.components.max(1);
+                write_lines(w, tuples, |s, t| {
+                    for (j, x) in v[t * c..(t + 1) * c].iter().enumerate() {
+                        let _ = write!(s, "{}{x}", if j > 0 { " " } else { "" });
+                    }
+                    s.push('\n');
+                })?;
             }
         }
     }
@@ -597,21 +604,23 @@ pub(crate) fn write_mesh(mesh: &Mesh, path: &Path) -> Result<Vec<Warning>, Error
         }
         writeln!(w, "ASCII\nDATASET UNSTRUCTURED_GRID")?;
         writeln!(w, "POINTS {} double", mesh.n_points())?;
-        for p in &mesh.points {
-            writeln!(w, "{:?} {:?} {:?}", p[0], p[1], p[2])?;
-        }
+        write_lines(w, mesh.n_points(), |s, i| {
+            let p = mesh.points[i];
+            let _ = writeln!(s, "{:?} {:?} {:?}", p[0], p[1], p[2]);
+        })?;
         writeln!(w, "CELLS {} {}", mesh.n_cells(), mesh.n_cells() + mesh.connectivity.len())?;
-        for (kind, nodes) in mesh.cells() {
-            write!(w, "{}", nodes.len())?;
+        write_lines(w, mesh.n_cells(), |s, i| {
+            let (kind, nodes) = (mesh.cell_type(i), mesh.cell(i));
+            let _ = write!(s, "{}", nodes.len());
             for k in 0..kind.node_count() {
-                write!(w, " {}", nodes[IDENTITY[k]])?;
+                let _ = write!(s, " {}", nodes[IDENTITY[k]]);
             }
-            writeln!(w)?;
-        }
+            s.push('\n');
+        })?;
         writeln!(w, "CELL_TYPES {}", mesh.n_cells())?;
-        for &k in &mesh.cell_types {
-            writeln!(w, "{}", k.vtk_id())?;
-        }
+        write_lines(w, mesh.n_cells(), |s, i| {
+            let _ = writeln!(s, "{}", mesh.cell_types[i].vtk_id());
+        })?;
         if !pd.is_empty() {
             writeln!(w, "POINT_DATA {}", mesh.n_points())?;
             write_arrays(w, &pd)?;

@@ -118,3 +118,31 @@ fn vtu_blocks_compress_to_the_same_bytes_at_any_thread_count() {
     assert_eq!(write(3), one);
     assert_eq!(meshmatch_io::read_mesh(&dir.path().join("t3.vtu")).unwrap(), mesh);
 }
+
+#[test]
+fn legacy_vtk_lines_are_the_same_bytes_at_any_thread_count() {
+    // 30,000 hex8 (several parallel blocks of lines) with a vector point array and an integer cell array.
+    let (points, cubes) = meshmatch_synth::cube_grid([30, 40, 25], 0.7);
+    let mut mesh = meshmatch_mesh::Mesh::new(points);
+    for c in &cubes {
+        mesh.push_cell_with_material(CellType::Hex8, c, 3);
+    }
+    let u: Vec<f64> = mesh.points.iter().flat_map(|p| [p[0] / 3.0, -p[1], 1e-7 * p[2]]).collect();
+    mesh.point_data.push(DataArray::f64("u", 3, u));
+    let dir = tempfile::tempdir().unwrap();
+    let write = |threads: usize| {
+        let path = dir.path().join(format!("t{threads}.vtk"));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| meshmatch_io::write_mesh(&mesh, &path)).unwrap();
+        std::fs::read_to_string(&path).unwrap()
+    };
+    let one = write(1);
+    // The line of the last node, as a sequential writer prints it.
+    let p = mesh.points[mesh.n_points() - 1];
+    let first: Vec<String> = mesh.cell(0).iter().map(|n| n.to_string()).collect();
+    let last = format!("{:?} {:?} {:?}\nCELLS 30000 270000\n8 {}\n", p[0], p[1], p[2], first.join(" "));
+    assert_eq!(first[..4], ["0", "1", "32", "31"]);
+    assert!(one.contains(&last), "{}", &one[..200]);
+    assert_eq!(write(2), one);
+    assert_eq!(meshmatch_io::read_mesh(&dir.path().join("t2.vtk")).unwrap(), mesh);
+}
