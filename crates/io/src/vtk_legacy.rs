@@ -548,11 +548,11 @@ pub(crate) fn read_surface(path: &Path, bytes: &[u8]) -> Result<Surface, Error> 
 fn write_arrays(w: &mut impl Write, arrays: &[DataArray]) -> std::io::Result<()> {
     writeln!(w, "FIELD FieldData {}", arrays.len())?;
     for a in arrays {
-        let tuples = a.values.len() / a.components.max(1);
+        let c = a.components.max(1);
+        let tuples = a.values.len() / c;
         match &a.values {
             DataValues::F64(v) => {
                 writeln!(w, "{} {} {tuples} double", encode_name(&a.name), a.components)?;
-                let c = a.components.max(1);
                 write_lines(w, tuples, |s, t| {
                     for (j, x) in v[t * c..(t + 1) * c].iter().enumerate() {
                         let _ = write!(s, "{}{x:?}", if j > 0 { " " } else { "" });
@@ -569,7 +569,6 @@ fn write_arrays(w: &mut impl Write, arrays: &[DataArray]) -> std::io::Result<()>
                     a.components,
                     if small { "int" } else { "vtktypeint64" }
                 )?;
-                let c = a.components.max(1);
                 write_lines(w, tuples, |s, t| {
                     for (j, x) in v[t * c..(t + 1) * c].iter().enumerate() {
                         let _ = write!(s, "{}{x}", if j > 0 { " " } else { "" });
