@@ -1,112 +1,111 @@
 //! The paper's method (eq. 4–6): move the nodes of irregular elements along
-//! the normalised sum of the gradients of their negative corner detJ.
+//! the normalised sum of the gradients of their non-positive detJ, here
+//! judged by certification (the Bernstein coefficients of detJ, not only the
+//! corners), one node at a time with a backtracked step, widening to the
+//! nodes of neighbouring elements when it stalls.
 
-use std::collections::BTreeMap;
+use crate::fast_hash::IndexMap as HashMap;
 
-use meshmatch_mesh::MAX_NODES;
+use meshmatch_mesh::CellType;
 
+use crate::bernstein::{self, MAX_POINTS};
 use crate::corner_tets::{add, mean_edge, norm, scale, sub};
 use crate::setup::{Setup, element_state, states};
-use crate::{Error, Params, Regularized, Strategy, validity};
+use crate::{Error, Params, Regularized, Strategy};
 
 /// First step, as a fraction of the local edge length.
 const W_START: f64 = 0.1;
 /// Largest step, as a fraction of the local edge length.
-const W_MAX: f64 = 0.2;
-/// A node whose step fell below this fraction stops moving.
+const W_MAX: f64 = 0.3;
+/// Growth of a node's step after an accepted move.
+const W_GROW: f64 = 1.5;
+/// A node whose step fell below this fraction stops moving (it stalled).
 const W_MIN: f64 = 1e-4;
+/// Halvings tried per node and sweep before its step is cut.
+const BACKTRACKS: usize = 4;
+/// Target of every Bernstein coefficient, as a fraction of the element's
+/// input edge³: an element counts as repaired only with this margin, so a
+/// coefficient is not left at +1e-17 where the next move breaks it again.
+const MARGIN: f64 = 0.1;
+/// Widths (in margins) of the coefficients a node's direction sums, tried in turn.
+const BANDS: [f64; 3] = [1.0, 2.0, 5.0];
+/// Sweeps without fewer invalid elements after which the movable set widens.
+const PATIENCE: usize = 10;
+/// Most rings of neighbouring elements whose nodes the widening adds.
+const MAX_RINGS: usize = 3;
+
+/// Most nodes of a linear kind (hex8).
+const MAX_LINEAR: usize = 8;
 
 /// Runs `paper`.
 pub(crate) fn run(setup: &Setup, params: &Params) -> Result<Regularized, Error> {
     let mesh = setup.mesh;
     let mut points = mesh.points.clone();
-    let mut irregular: Vec<bool> = setup.before.iter().map(|s| s.irregular).collect();
+    let mut invalid: Vec<bool> = setup.before.iter().map(|s| !s.valid).collect();
     let mut touched = vec![false; mesh.n_cells()];
+    let mut merit = Merit { setup, scale: HashMap::default() };
     // Per-node step as a fraction of its local edge length.
-    let mut weight: BTreeMap<usize, f64> = BTreeMap::new();
-    let mut iterations = 0;
-    let mut current: Vec<usize> = (0..mesh.n_cells()).filter(|&e| irregular[e]).collect();
+    let mut weight: HashMap<usize, f64> = HashMap::default();
+    let mut current: Vec<usize> = (0..mesh.n_cells()).filter(|&e| invalid[e]).collect();
+    let (mut iterations, mut rings, mut best, mut since_best) = (0, 0, current.len(), 0);
     while !current.is_empty() && iterations < params.max_iterations {
         iterations += 1;
-        // Eq. 4–5: Disp_j = Σ_k Σ_{i: detJ_i <= 0} ∇_j detJ_i, then normalised.
-        let mut disp: BTreeMap<usize, [f64; 3]> = BTreeMap::new();
-        for &k in &current {
-            let c = mesh.element_coords_in(k, &points);
-            let mut dets = [0.0; MAX_NODES];
-            let n = validity::corner_dets(c.kind, c.as_slice(), &mut dets);
-            let nodes = mesh.cell(k);
-            for (i, &d) in dets[..n].iter().enumerate() {
-                if d > 0.0 {
+        let mut moved = Vec::new();
+        for j in movable(setup, &current, rings) {
+            if setup.is_pinned(j) {
+                continue;
+            }
+            let w = weight.entry(j).or_insert(W_START);
+            if *w < W_MIN {
+                continue;
+            }
+            if step(setup, &mut merit, &mut points, j, w) {
+                moved.push(j);
+            }
+        }
+        // Stalled: the paper's simultaneous move (eq. 6) of the nodes of
+        // each element still invalid, judged on all of them at once.
+        if since_best > 0 {
+            for &e in &current {
+                if element_state(mesh, &points, e).valid {
                     continue;
                 }
-                let mut g = [[0.0; 3]; MAX_NODES];
-                validity::corner_det_gradient(c.kind, c.as_slice(), i, &mut g);
-                for (j, &node) in nodes.iter().enumerate() {
-                    let slot = disp.entry(node).or_insert([0.0; 3]);
-                    *slot = add(*slot, g[j]);
+                let nodes: Vec<usize> =
+                    mesh.cell(e).iter().copied().filter(|&j| !setup.is_pinned(j)).collect();
+                if group_step(setup, &mut merit, &mut points, &nodes) {
+                    moved.extend_from_slice(&nodes);
                 }
             }
         }
-        // Eq. 6: P_j' = P_j + Disp_j W_j, surface nodes kept within r.
-        let mut moves: Vec<(usize, [f64; 3])> = Vec::new();
-        for (&j, &d) in &disp {
-            let l = norm(d);
-            if l.is_nan() || l <= 0.0 || setup.is_pinned(j) {
-                continue;
-            }
-            let w = *weight.entry(j).or_insert(W_START);
-            if w < W_MIN {
-                continue;
-            }
-            let step = w * local_edge(setup, &points, j);
-            let mut p = add(points[j], scale(d, step / l));
-            if setup.is_surface(j) {
-                let off = sub(p, mesh.points[j]);
-                let o = norm(off);
-                if o > setup.radius {
-                    p = add(mesh.points[j], scale(off, setup.radius / o));
-                }
-            }
-            moves.push((j, p));
+        // The certified states of the elements around the moved nodes.
+        let mut around: Vec<usize> = moved.iter().flat_map(|&j| setup.adj.of(j).iter().copied()).collect();
+        around.sort_unstable();
+        around.dedup();
+        for &e in &around {
+            touched[e] = true;
+            invalid[e] = !element_state(mesh, &points, e).valid;
         }
-        if moves.is_empty() {
-            break;
-        }
-        // W_j is reduced where the move made things worse.
-        let before: Vec<f64> = moves.iter().map(|&(j, _)| badness(setup, &points, j)).collect();
-        let old: Vec<[f64; 3]> = moves.iter().map(|&(j, _)| points[j]).collect();
-        for &(j, p) in &moves {
-            points[j] = p;
-        }
-        let worse: Vec<bool> =
-            moves.iter().zip(&before).map(|(&(j, _), &b)| badness(setup, &points, j) > b + 1e-15).collect();
-        for ((&(j, _), o), &w) in moves.iter().zip(&old).zip(&worse) {
-            let slot = weight.get_mut(&j).expect("weights exist for moved nodes");
-            if w {
-                points[j] = *o;
-                *slot *= 0.5;
-            } else {
-                *slot = (*slot * 1.5).min(W_MAX);
-            }
-        }
-        // Refresh the irregular flags around the moved nodes.
-        let mut next = Vec::new();
-        for &(j, _) in &moves {
-            for &e in setup.adj.of(j) {
-                touched[e] = true;
-                irregular[e] = element_state(mesh, &points, e).irregular;
-            }
-        }
-        for e in
-            current.iter().copied().chain(moves.iter().flat_map(|&(j, _)| setup.adj.of(j).iter().copied()))
-        {
-            if irregular[e] {
-                next.push(e);
-            }
-        }
+        let mut next: Vec<usize> = current.iter().chain(&around).copied().filter(|&e| invalid[e]).collect();
         next.sort_unstable();
         next.dedup();
         current = next;
+        if current.len() < best {
+            (best, since_best) = (current.len(), 0);
+        } else {
+            since_best += 1;
+        }
+        // Stalled (no node moved, or no progress for a while): widen to the
+        // nodes of neighbouring elements and give stalled nodes a new start.
+        if (moved.is_empty() || since_best >= PATIENCE) && !current.is_empty() {
+            if rings == MAX_RINGS && moved.is_empty() {
+                break;
+            }
+            rings = (rings + 1).min(MAX_RINGS);
+            since_best = 0;
+            for w in weight.values_mut() {
+                *w = w.max(W_START);
+            }
+        }
     }
     let touched_list: Vec<usize> = (0..mesh.n_cells()).filter(|&e| touched[e]).collect();
     let after = states(mesh, &points, &touched_list);
@@ -123,32 +122,193 @@ pub(crate) fn run(setup: &Setup, params: &Params) -> Result<Regularized, Error> 
     }
 }
 
+/// The nodes that may move this sweep: those of the invalid elements, plus
+/// `rings` layers of node-sharing neighbouring elements, sorted.
+fn movable(setup: &Setup, invalid: &[usize], rings: usize) -> Vec<usize> {
+    let elements = crate::region::grow(setup.mesh, &setup.adj, invalid, rings, |_| false);
+    let mut nodes: Vec<usize> = elements.iter().flat_map(|&e| setup.mesh.cell(e).iter().copied()).collect();
+    nodes.sort_unstable();
+    nodes.dedup();
+    nodes
+}
+
+/// One node's move (eq. 4–6): along the normalised sum of the gradients of
+/// the Bernstein coefficients below the margin in the elements around it,
+/// by `w` times its local edge length, halved until the elements around it
+/// are less violated. When no step along that direction helps (a
+/// coefficient just at the margin blocks it), the sum also takes the
+/// coefficients within `BANDS` margins. Returns whether it moved; updates `w`.
+fn step(setup: &Setup, merit: &mut Merit, points: &mut [[f64; 3]], j: usize, w: &mut f64) -> bool {
+    let start = points[j];
+    let h = local_edge(setup, points, j);
+    let mut before = None;
+    let mut t = *w;
+    for band in BANDS {
+        let (value, grad) = merit.around(points, j, band);
+        if value <= 0.0 {
+            return false;
+        }
+        before.get_or_insert(value);
+        let Some(dir) = direction(setup, j, start, grad) else { continue };
+        t = *w;
+        for _ in 0..BACKTRACKS {
+            points[j] = clamp(setup, j, add(start, scale(dir, t * h)));
+            if merit.value_around(points, j) < value {
+                *w = (t * W_GROW).min(W_MAX);
+                return true;
+            }
+            t *= 0.5;
+        }
+        points[j] = start;
+    }
+    *w = t;
+    false
+}
+
+/// The paper's simultaneous step (eq. 6) of `nodes`, each along its own
+/// normalised direction by the same fraction of its local edge length,
+/// halved until the elements around them are less violated in all.
+/// Returns whether they moved.
+fn group_step(setup: &Setup, merit: &mut Merit, points: &mut [[f64; 3]], nodes: &[usize]) -> bool {
+    let mut elements: Vec<usize> = nodes.iter().flat_map(|&j| setup.adj.of(j).iter().copied()).collect();
+    elements.sort_unstable();
+    elements.dedup();
+    let before = merit.value_of(points, &elements);
+    if before <= 0.0 {
+        return false;
+    }
+    let plan: Vec<(usize, [f64; 3], [f64; 3], f64)> = nodes
+        .iter()
+        .filter_map(|&j| {
+            let (_, grad) = merit.around(points, j, 1.0);
+            let dir = direction(setup, j, points[j], grad)?;
+            Some((j, points[j], dir, local_edge(setup, points, j)))
+        })
+        .collect();
+    let mut t = W_MAX;
+    for _ in 0..2 * BACKTRACKS {
+        for &(j, start, dir, h) in &plan {
+            points[j] = clamp(setup, j, add(start, scale(dir, t * h)));
+        }
+        if merit.value_of(points, &elements) < before {
+            return true;
+        }
+        t *= 0.5;
+    }
+    for &(j, start, _, _) in &plan {
+        points[j] = start;
+    }
+    false
+}
+
+/// `p` for node `j`, projected onto the ball of radius r around its
+/// matched position when `j` is a surface node.
+fn clamp(setup: &Setup, j: usize, p: [f64; 3]) -> [f64; 3] {
+    if !setup.is_surface(j) {
+        return p;
+    }
+    let off = sub(p, setup.mesh.points[j]);
+    let o = norm(off);
+    if o > setup.radius { add(setup.mesh.points[j], scale(off, setup.radius / o)) } else { p }
+}
+
+/// The move direction of node `j` at `p` from the violation's gradient
+/// `grad`: `-grad / |grad|` (eq. 5); for a surface node on its ball's rim,
+/// the outward part is removed first (a projected gradient), so the clamp
+/// does not undo the move.
+fn direction(setup: &Setup, j: usize, p: [f64; 3], grad: [f64; 3]) -> Option<[f64; 3]> {
+    let mut d = scale(grad, -1.0);
+    if setup.is_surface(j) && setup.radius > 0.0 {
+        let off = sub(p, setup.mesh.points[j]);
+        let o = norm(off);
+        let out = crate::corner_tets::dot(d, off);
+        if o >= setup.radius * (1.0 - 1e-9) && out > 0.0 {
+            d = sub(d, scale(off, out / (o * o)));
+        }
+    }
+    let l = norm(d);
+    (l.is_finite() && l > 1e-12 * norm(grad)).then(|| scale(d, 1.0 / l))
+}
+
+/// The violation of the margin by the Bernstein coefficients of detJ,
+/// `Σ_e Σ_m max(0, MARGIN h_e³ - b_m)`, `h_e` the element's mean edge at
+/// the input positions.
+struct Merit<'a> {
+    setup: &'a Setup<'a>,
+    scale: HashMap<usize, f64>,
+}
+
+impl Merit<'_> {
+    fn margin(&mut self, e: usize) -> f64 {
+        let mesh = self.setup.mesh;
+        *self.scale.entry(e).or_insert_with(|| {
+            let c = mesh.element_coords(e);
+            let h = mean_edge(c.kind, c.as_slice());
+            MARGIN * h * h * h
+        })
+    }
+
+    /// The violation of the elements around `j` and the sum of the
+    /// gradients (with respect to `j`) of the coefficients below `band`
+    /// margins (for `band` = 1, the violation's gradient).
+    fn around(&mut self, points: &[[f64; 3]], j: usize, band: f64) -> (f64, [f64; 3]) {
+        let mut sum = 0.0;
+        let mut g = [0.0; 3];
+        for &e in self.setup.adj.of(j) {
+            let m = self.margin(e);
+            let (kind, xyz, n) = gather(self.setup, points, e);
+            let mut grad = [[0.0; 3]; MAX_LINEAR];
+            let (v, _) = bernstein::accumulate(
+                kind,
+                &xyz[..n],
+                |b| ((m - b).max(0.0), if b < band * m { -1.0 } else { 0.0 }),
+                &mut grad[..n],
+            );
+            sum += v;
+            let local = self.setup.mesh.cell(e).iter().position(|&x| x == j).expect("j is a node of e");
+            g = add(g, grad[local]);
+        }
+        (sum, g)
+    }
+
+    /// The violation of the elements around `j`.
+    fn value_around(&mut self, points: &[[f64; 3]], j: usize) -> f64 {
+        self.value_of(points, self.setup.adj.of(j))
+    }
+
+    /// The violation of `elements`.
+    fn value_of(&mut self, points: &[[f64; 3]], elements: &[usize]) -> f64 {
+        let mut sum = 0.0;
+        for &e in elements {
+            let m = self.margin(e);
+            let (kind, xyz, n) = gather(self.setup, points, e);
+            let mut b = [0.0; MAX_POINTS];
+            let k = bernstein::coefficients(kind, &xyz[..n], &mut b);
+            sum += b[..k].iter().map(|&v| (m - v).max(0.0)).sum::<f64>();
+        }
+        sum
+    }
+}
+
+/// The kind and node coordinates of element `e` at `points`.
+fn gather(setup: &Setup, points: &[[f64; 3]], e: usize) -> (CellType, [[f64; 3]; MAX_LINEAR], usize) {
+    let nodes = setup.mesh.cell(e);
+    let mut xyz = [[0.0; 3]; MAX_LINEAR];
+    for (dst, &n) in xyz.iter_mut().zip(nodes) {
+        *dst = points[n];
+    }
+    (setup.mesh.cell_types[e], xyz, nodes.len().min(MAX_LINEAR))
+}
+
 /// Mean edge length of the elements around `node`.
 fn local_edge(setup: &Setup, points: &[[f64; 3]], node: usize) -> f64 {
     let elems = setup.adj.of(node);
     let sum: f64 = elems
         .iter()
         .map(|&e| {
-            let c = setup.mesh.element_coords_in(e, points);
-            mean_edge(c.kind, c.as_slice())
+            let (kind, xyz, n) = gather(setup, points, e);
+            mean_edge(kind, &xyz[..n])
         })
         .sum();
     sum / elems.len().max(1) as f64
-}
-
-/// How bad the elements around `node` are: the number of irregular ones
-/// plus the sum of their negative corner detJ, each scaled by its edge³.
-fn badness(setup: &Setup, points: &[[f64; 3]], node: usize) -> f64 {
-    let mut b = 0.0;
-    for &e in setup.adj.of(node) {
-        let c = setup.mesh.element_coords_in(e, points);
-        let mut dets = [0.0; MAX_NODES];
-        let n = validity::corner_dets(c.kind, c.as_slice(), &mut dets);
-        let h = mean_edge(c.kind, c.as_slice()).max(f64::MIN_POSITIVE);
-        let neg: f64 = dets[..n].iter().filter(|&&d| d <= 0.0).map(|&d| -d).sum();
-        if neg > 0.0 || dets[..n].contains(&0.0) {
-            b += 1.0 + neg / (h * h * h);
-        }
-    }
-    b
 }

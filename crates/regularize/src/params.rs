@@ -3,7 +3,7 @@
 /// Which method moves the nodes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Strategy {
-    /// The paper's gradient method (eq. 4–6): only nodes of irregular elements move.
+    /// The paper's gradient method (eq. 4–6): only nodes of invalid elements (and, stalled, their neighbours') move.
     Paper,
     /// Foldover-free energy (Garanzha et al. 2021) minimised by L-BFGS, then quality raised.
     #[default]

@@ -8,16 +8,6 @@ pub(crate) fn corner_dets(kind: CellType, xyz: &[[f64; 3]], out: &mut [f64; MAX_
     kind.corner_count()
 }
 
-/// detJ at `corner` and its gradient with respect to every node.
-pub(crate) fn corner_det_gradient(
-    kind: CellType,
-    xyz: &[[f64; 3]],
-    corner: usize,
-    grad: &mut [[f64; 3]; MAX_NODES],
-) -> f64 {
-    jacobian::corner_det_j_gradient(kind, xyz, corner, grad)
-}
-
 /// Whether the element is certified valid (detJ > 0 everywhere, proved).
 pub(crate) fn certified(kind: CellType, xyz: &[[f64; 3]]) -> bool {
     certify::certify(kind, xyz, &certify::CertifyParams::default()).validity == certify::Validity::Valid

@@ -105,10 +105,13 @@ fn paper_success_rate_and_invariants() {
         let mut fill_ok = 0;
         for seed in 0..10u64 {
             let mesh = case(fill, dims(fill), 0.3, 0.01 + 0.01 * seed as f64, seed % 2 == 0, seed);
+            // The nodes of the elements not certified valid at the start.
             let initially: Vec<bool> = {
                 let mut v = vec![false; mesh.n_points()];
+                let cp = certify::CertifyParams::default();
                 for e in 0..mesh.n_cells() {
-                    if support::corner_irregular(&mesh, e) {
+                    let c = mesh.element_coords(e);
+                    if certify::certify(c.kind, c.as_slice(), &cp).validity != certify::Validity::Valid {
                         mesh.cell(e).iter().for_each(|&n| v[n] = true);
                     }
                 }
@@ -129,9 +132,10 @@ fn paper_success_rate_and_invariants() {
                 }
                 Err(e) => panic!("{fill:?} seed {seed}: unexpected error {e}"),
             };
-            // Only nodes of irregular elements move: a node that moved is a node
-            // of an element irregular at the start, or of one made irregular on
-            // the way, which then shares a node with a moved node.
+            // Only nodes of invalid elements move: a node that moved is a node
+            // of an element invalid at the start, or of one made invalid on the
+            // way or of a neighbour the stall widening added, which then shares
+            // a node with a moved node.
             let mut moved_ok = initially.clone();
             let mut grew = true;
             while grew {
@@ -162,9 +166,10 @@ fn paper_success_rate_and_invariants() {
         per_fill.push((fill, fill_ok));
     }
     println!("paper strategy success rate: {ok}/{tried} ({per_fill:?})");
-    // Recorded, not hidden: the rate is printed; it must not be zero for the
-    // method to count as implemented.
-    assert!(ok > 0, "paper never succeeded");
+    // Recorded, not hidden: 40 of 40 in session 5 (30 of 40 with the corner
+    // test and the simultaneous step of session 4); two failures are allowed.
+    assert_eq!(tried, 40);
+    assert!(ok >= 38, "paper succeeded on {ok} of {tried} cases only (40 in session 5)");
 }
 
 /// A generated case `untangle` does not repair with the default surface
