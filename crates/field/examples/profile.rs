@@ -1,7 +1,8 @@
 //! Quick CPU-time figures for profiling (`perf record`, callgrind) on a loaded machine; the
 //! benchmarks with baselines are in `benches/field.rs`.
 //!
-//! `cargo run --release -p meshmatch-field --example profile -- [exact|octree|all] [n_theta]`
+//! `cargo run --release -p meshmatch-field --example profile -- [exact|batch|octree|all] [n_theta]`
+//! (`batch`: only the exact field's batches on a 1-thread pool, `REPS` times, for callgrind).
 #[path = "../tests/common/mod.rs"]
 mod common;
 
@@ -58,6 +59,22 @@ fn main() {
     );
     let n_queries = std::env::var("QUERIES").ok().and_then(|q| q.parse().ok()).unwrap_or(100_000);
     let queries = common::shell(n_queries, 50.0, 5.0, 3);
+    if what == "batch" {
+        let reps = std::env::var("REPS").ok().and_then(|r| r.parse().ok()).unwrap_or(1);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let mut out = vec![Hit::default(); queries.len()];
+        let c0 = process_cpu();
+        for _ in 0..reps {
+            pool.install(|| exact.query_batch(&queries, &mut out));
+        }
+        let sum: f64 = out.iter().map(|h| h.distance).sum();
+        let n = (reps * queries.len()) as f64;
+        eprintln!(
+            "exact batch, 1 thread: {:.0} q/s per CPU second (checksum {sum})",
+            n / (process_cpu() - c0)
+        );
+        return;
+    }
     if what != "octree" {
         let c0 = thread_cpu();
         let sum: f64 = queries.iter().map(|q| exact.query(*q).distance).sum();

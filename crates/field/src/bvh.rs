@@ -1,7 +1,10 @@
 //! Bounding-volume hierarchy for nearest-triangle search: a binned surface-area-heuristic binary
-//! build collapsed into a 4-wide tree whose nodes hold their children's boxes and bounding cylinders
-//! in f32 (one coordinate of all four children side by side, so one query bounds the four children
-//! in SIMD lanes), one triangle per leaf, and a stack-based traversal that never allocates.
+//! build collapsed into an 8-wide tree whose nodes hold their children's boxes and bounding
+//! cylinders in f32 (one coordinate of all eight children side by side, so one query bounds the
+//! eight children in SIMD lanes: AVX when the CPU has it, else two SSE halves), one triangle per
+//! leaf, and a stack-based traversal that never allocates.
+
+use std::mem::MaybeUninit;
 
 use crate::vec3::{add, cross, dot, normalize, sub};
 
@@ -13,10 +16,11 @@ const SAH_DEPTH: usize = 40;
 /// it gains).
 const SAH_MIN: usize = 4;
 /// Children per node.
-const WIDTH: usize = 4;
-/// Traversal stack depth: at most 3 entries stay per level of a tree at most 68 deep, so 205 at
-/// most; a power of two, so that indices masked by `STACK - 1` need no bounds check.
-const STACK: usize = 256;
+const WIDTH: usize = 8;
+/// Traversal stack depth: at most 7 entries stay per level of a tree at most 68 deep, plus the 8
+/// of the node being opened, so 477 at most; a power of two, so that indices masked by
+/// `STACK - 1` need no bounds check.
+const STACK: usize = 512;
 const MASK: usize = STACK - 1;
 /// Marks a child reference as a leaf: `LEAF | slot`.
 const LEAF: u32 = 1 << 31;
@@ -28,10 +32,10 @@ pub(crate) const MAX_PRIMITIVES: usize = 1 << 28;
 /// the true one when the boxes lie within it; farther boxes are infinite either way).
 const F32_CLAMP: f64 = 1e30;
 
-/// An inner node: for up to four children (lane `i` of each array), their box (f32, rounded
+/// An inner node: for up to eight children (lane `i` of each array), their box (f32, rounded
 /// outward; `lo[axis][i]`), their bounding cylinder (centre c = (lo + hi)/2 in f32, the box's centre,
 /// so not stored; axis `n`, radius `r`, half thickness `t`: every point p of the child has
-/// |(p − c)·n| ≤ t and |(p − c)×n| ≤ r) and references to them; 192 bytes, three cache lines.
+/// |(p − c)·n| ≤ t and |(p − c)×n| ≤ r) and references to them; 384 bytes, six cache lines.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node {
@@ -135,61 +139,42 @@ fn bound_f32(b: f64) -> f32 {
     if f64::from(f) < t { f.next_up() } else { f }
 }
 
-/// Lower bounds of the squared distances from the query to the four children of `n`: the larger of
-/// the box distance and the cylinder distance, each at most (1 + 2^-24)^5 times the true one.
+/// Which lane kernel a traversal uses (a const generic, so each is compiled into its own loop).
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))] // on x86_64 only the tests use it
+const PORTABLE: u8 = 0;
+#[cfg(target_arch = "x86_64")]
+const SSE: u8 = 1;
+#[cfg(target_arch = "x86_64")]
+const AVX: u8 = 2;
+
+/// One node visit: lower bounds `d` of the squared distances from the query to the eight children
+/// of `n` (the larger of the box and the cylinder distance, each at most (1 + 2^-24)^5 times the
+/// true one), the lanes whose bound is at most `b` (never a NaN, i.e. unused, lane) and the lanes
+/// that are leaves (or unused).
 ///
 /// Box: the differences use the rounded coordinate that makes them smaller, and each operation
 /// after them rounds by at most one relative ulp. Cylinder: (|h| − t − m)₊² + (ρ − r − m)₊² with
 /// h = (c − x)·n and ρ = |(c − x)×n|, where the margin m bounds the rounding of x, h and ρ.
-#[cfg(target_arch = "x86_64")]
+/// All kernels do the same f32 operations in the same order, so they give the same bits.
 #[inline(always)]
-fn lower_bounds(n: &Node, q: &Query) -> [f32; WIDTH] {
-    use std::arch::x86_64::*;
-    // SAFETY: SSE is part of the x86_64 baseline, so these intrinsics are always available; they
-    // only compute on values (no memory access).
-    unsafe {
-        let zero = _mm_setzero_ps();
-        let mut d2 = zero;
-        for k in 0..3 {
-            let lo: __m128 = bytemuck::cast(n.lo[k]);
-            let hi: __m128 = bytemuck::cast(n.hi[k]);
-            // NaN only in empty slots: the query is finite, and an infinite box side meets a finite one.
-            let a = _mm_sub_ps(lo, _mm_set1_ps(q.ph[k]));
-            let b = _mm_sub_ps(_mm_set1_ps(q.pl[k]), hi);
-            // max(0, ·) keeps the NaN of an empty slot (maxps returns its second operand on NaN).
-            let m = _mm_max_ps(zero, _mm_max_ps(a, b));
-            d2 = _mm_add_ps(d2, _mm_mul_ps(m, m));
+fn visit<const ISA: u8>(n: &Node, q: &Query, b: f32) -> ([f32; WIDTH], u32, u32) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if ISA == AVX {
+            // SAFETY: `ISA == AVX` only in the traversal that `nearest` runs after detecting AVX.
+            return unsafe { x86::visit_avx(n, q, b) };
         }
-        let Some(margin) = q.margin else { return bytemuck::cast(d2) };
-        // The centre as `box_centre` computes it: (lo + hi) * 0.5 in f32.
-        let w: [__m128; 3] = std::array::from_fn(|k| {
-            let c =
-                _mm_mul_ps(_mm_add_ps(bytemuck::cast(n.lo[k]), bytemuck::cast(n.hi[k])), _mm_set1_ps(0.5));
-            _mm_sub_ps(c, _mm_set1_ps(q.x[k]))
-        });
-        let a: [__m128; 3] = [bytemuck::cast(n.n[0]), bytemuck::cast(n.n[1]), bytemuck::cast(n.n[2])];
-        let h =
-            _mm_add_ps(_mm_add_ps(_mm_mul_ps(w[0], a[0]), _mm_mul_ps(w[1], a[1])), _mm_mul_ps(w[2], a[2]));
-        let c0 = _mm_sub_ps(_mm_mul_ps(w[1], a[2]), _mm_mul_ps(w[2], a[1]));
-        let c1 = _mm_sub_ps(_mm_mul_ps(w[2], a[0]), _mm_mul_ps(w[0], a[2]));
-        let c2 = _mm_sub_ps(_mm_mul_ps(w[0], a[1]), _mm_mul_ps(w[1], a[0]));
-        let rho2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(c0, c0), _mm_mul_ps(c1, c1)), _mm_mul_ps(c2, c2));
-        let rho = _mm_sqrt_ps(rho2);
-        let m = _mm_set1_ps(margin);
-        let abs_h = _mm_andnot_ps(_mm_set1_ps(-0.0), h);
-        let t = _mm_add_ps(bytemuck::cast(n.t), m);
-        let r = _mm_add_ps(bytemuck::cast(n.r), m);
-        let dh = _mm_max_ps(zero, _mm_sub_ps(abs_h, t));
-        let dr = _mm_max_ps(zero, _mm_sub_ps(rho, r));
-        let cyl = _mm_add_ps(_mm_mul_ps(dh, dh), _mm_mul_ps(dr, dr));
-        bytemuck::cast(_mm_max_ps(d2, cyl))
+        if ISA == SSE {
+            return x86::visit_sse(n, q, b);
+        }
     }
+    visit_portable(n, q, b)
 }
 
-/// Portable version of the SSE `lower_bounds` (same operations, same rounding).
-#[cfg(not(target_arch = "x86_64"))]
+/// Portable `visit` (used off x86_64, and by the tests to check the SIMD kernels).
 #[inline(always)]
-fn lower_bounds(n: &Node, q: &Query) -> [f32; WIDTH] {
+#[allow(clippy::needless_range_loop)] // lane i of several arrays
+fn visit_portable(n: &Node, q: &Query, b: f32) -> ([f32; WIDTH], u32, u32) {
     let keep_nan_max = |a: f32, b: f32| if a > b { a } else { b };
     let mut d2 = [0f32; WIDTH];
     for i in 0..WIDTH {
@@ -208,7 +193,127 @@ fn lower_bounds(n: &Node, q: &Query) -> [f32; WIDTH] {
             d2[i] = keep_nan_max(d2[i], dh * dh + dr * dr);
         }
     }
-    d2
+    let within = (0..WIDTH).filter(|&i| d2[i] <= b).fold(0, |m, i| m | 1 << i);
+    let leaves = (0..WIDTH).filter(|&i| n.child[i] & LEAF != 0).fold(0, |m, i| m | 1 << i);
+    (d2, within, leaves)
+}
+
+/// The SSE and AVX kernels of `visit`.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+
+    use super::{Node, Query, WIDTH};
+
+    /// Four lanes of an eight-lane array.
+    #[inline(always)]
+    fn half(a: &[f32; WIDTH], h: usize) -> __m128 {
+        bytemuck::cast(bytemuck::cast_ref::<[f32; WIDTH], [[f32; 4]; 2]>(a)[h])
+    }
+
+    /// `visit` in two SSE halves (SSE is part of the x86_64 baseline).
+    #[inline(always)]
+    pub(super) fn visit_sse(n: &Node, q: &Query, b: f32) -> ([f32; WIDTH], u32, u32) {
+        let mut out = [[0f32; 4]; 2];
+        let (mut within, mut leaves) = (0u32, 0u32);
+        for h in 0..2 {
+            // SAFETY: SSE is part of the x86_64 baseline; value-only intrinsics.
+            unsafe {
+                let zero = _mm_setzero_ps();
+                let mut d2 = zero;
+                for k in 0..3 {
+                    // NaN only in empty slots: the query is finite, and an infinite box side meets a finite one.
+                    let a = _mm_sub_ps(half(&n.lo[k], h), _mm_set1_ps(q.ph[k]));
+                    let b = _mm_sub_ps(_mm_set1_ps(q.pl[k]), half(&n.hi[k], h));
+                    // max(0, ·) keeps the NaN of an empty slot (maxps returns its second operand on NaN).
+                    let m = _mm_max_ps(zero, _mm_max_ps(a, b));
+                    d2 = _mm_add_ps(d2, _mm_mul_ps(m, m));
+                }
+                if let Some(margin) = q.margin {
+                    // The centre as `box_centre` computes it: (lo + hi) * 0.5 in f32.
+                    let w: [__m128; 3] = std::array::from_fn(|k| {
+                        let c =
+                            _mm_mul_ps(_mm_add_ps(half(&n.lo[k], h), half(&n.hi[k], h)), _mm_set1_ps(0.5));
+                        _mm_sub_ps(c, _mm_set1_ps(q.x[k]))
+                    });
+                    let a = [half(&n.n[0], h), half(&n.n[1], h), half(&n.n[2], h)];
+                    let hh = _mm_add_ps(
+                        _mm_add_ps(_mm_mul_ps(w[0], a[0]), _mm_mul_ps(w[1], a[1])),
+                        _mm_mul_ps(w[2], a[2]),
+                    );
+                    let c0 = _mm_sub_ps(_mm_mul_ps(w[1], a[2]), _mm_mul_ps(w[2], a[1]));
+                    let c1 = _mm_sub_ps(_mm_mul_ps(w[2], a[0]), _mm_mul_ps(w[0], a[2]));
+                    let c2 = _mm_sub_ps(_mm_mul_ps(w[0], a[1]), _mm_mul_ps(w[1], a[0]));
+                    let rho2 =
+                        _mm_add_ps(_mm_add_ps(_mm_mul_ps(c0, c0), _mm_mul_ps(c1, c1)), _mm_mul_ps(c2, c2));
+                    let rho = _mm_sqrt_ps(rho2);
+                    let m = _mm_set1_ps(margin);
+                    let abs_h = _mm_andnot_ps(_mm_set1_ps(-0.0), hh);
+                    let t = _mm_add_ps(half(&n.t, h), m);
+                    let r = _mm_add_ps(half(&n.r, h), m);
+                    let dh = _mm_max_ps(zero, _mm_sub_ps(abs_h, t));
+                    let dr = _mm_max_ps(zero, _mm_sub_ps(rho, r));
+                    let cyl = _mm_add_ps(_mm_mul_ps(dh, dh), _mm_mul_ps(dr, dr));
+                    d2 = _mm_max_ps(d2, cyl);
+                }
+                out[h] = bytemuck::cast(d2);
+                within |= (_mm_movemask_ps(_mm_cmple_ps(d2, _mm_set1_ps(b))) as u32) << (4 * h);
+                let child: [[u32; 4]; 2] = bytemuck::cast(n.child);
+                // `LEAF` is the sign bit.
+                leaves |= (_mm_movemask_ps(bytemuck::cast(child[h])) as u32) << (4 * h);
+            }
+        }
+        (bytemuck::cast(out), within, leaves)
+    }
+
+    /// `visit` in one pass of AVX (eight f32 lanes).
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[target_feature(enable = "avx")]
+    #[inline]
+    pub(super) unsafe fn visit_avx(n: &Node, q: &Query, b: f32) -> ([f32; WIDTH], u32, u32) {
+        let ld = |a: &[f32; WIDTH]| -> __m256 { bytemuck::cast(*a) };
+        let zero = _mm256_setzero_ps();
+        let mut d2 = zero;
+        for k in 0..3 {
+            let a = _mm256_sub_ps(ld(&n.lo[k]), _mm256_set1_ps(q.ph[k]));
+            let b = _mm256_sub_ps(_mm256_set1_ps(q.pl[k]), ld(&n.hi[k]));
+            let m = _mm256_max_ps(zero, _mm256_max_ps(a, b));
+            d2 = _mm256_add_ps(d2, _mm256_mul_ps(m, m));
+        }
+        if let Some(margin) = q.margin {
+            let mut w = [zero; 3];
+            for (k, w) in w.iter_mut().enumerate() {
+                let c = _mm256_mul_ps(_mm256_add_ps(ld(&n.lo[k]), ld(&n.hi[k])), _mm256_set1_ps(0.5));
+                *w = _mm256_sub_ps(c, _mm256_set1_ps(q.x[k]));
+            }
+            let a = [ld(&n.n[0]), ld(&n.n[1]), ld(&n.n[2])];
+            let hh = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(w[0], a[0]), _mm256_mul_ps(w[1], a[1])),
+                _mm256_mul_ps(w[2], a[2]),
+            );
+            let c0 = _mm256_sub_ps(_mm256_mul_ps(w[1], a[2]), _mm256_mul_ps(w[2], a[1]));
+            let c1 = _mm256_sub_ps(_mm256_mul_ps(w[2], a[0]), _mm256_mul_ps(w[0], a[2]));
+            let c2 = _mm256_sub_ps(_mm256_mul_ps(w[0], a[1]), _mm256_mul_ps(w[1], a[0]));
+            let rho2 = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(c0, c0), _mm256_mul_ps(c1, c1)),
+                _mm256_mul_ps(c2, c2),
+            );
+            let rho = _mm256_sqrt_ps(rho2);
+            let m = _mm256_set1_ps(margin);
+            let abs_h = _mm256_andnot_ps(_mm256_set1_ps(-0.0), hh);
+            let t = _mm256_add_ps(ld(&n.t), m);
+            let r = _mm256_add_ps(ld(&n.r), m);
+            let dh = _mm256_max_ps(zero, _mm256_sub_ps(abs_h, t));
+            let dr = _mm256_max_ps(zero, _mm256_sub_ps(rho, r));
+            let cyl = _mm256_add_ps(_mm256_mul_ps(dh, dh), _mm256_mul_ps(dr, dr));
+            d2 = _mm256_max_ps(d2, cyl);
+        }
+        let within = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(d2, _mm256_set1_ps(b))) as u32;
+        let leaves = _mm256_movemask_ps(bytemuck::cast(n.child)) as u32;
+        (bytemuck::cast(d2), within, leaves)
+    }
 }
 
 /// The centre of an f32 box, computed as `lower_bounds` computes it.
@@ -247,38 +352,22 @@ fn cylinder(tris: &[[[f64; 3]; 3]], slots: &[u32], c: [f32; 3]) -> ([f32; 3], f3
     (n, up(r + pad), up(t + pad))
 }
 
-/// Asks the cache for the four lines of `node` before the traversal needs them.
+/// Asks the cache for the six lines of `node` before the traversal needs them.
 #[inline(always)]
 fn prefetch(node: &Node) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
         let p = (node as *const Node).cast::<i8>();
-        // SAFETY: a prefetch is only a hint (it never faults); the four addresses lie inside `node`.
+        // SAFETY: a prefetch is only a hint (it never faults); the six addresses lie inside `node`.
         unsafe {
-            for line in 0..4 {
+            for line in 0..std::mem::size_of::<Node>() / 64 {
                 _mm_prefetch::<_MM_HINT_T0>(p.add(64 * line));
             }
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = node;
-}
-
-/// Bit i set when lane i of `d` is at most `b` (never for NaN lanes).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn within(d: &[f32; WIDTH], b: f32) -> u32 {
-    use std::arch::x86_64::*;
-    // SAFETY: SSE is part of the x86_64 baseline; value-only intrinsics.
-    unsafe { _mm_movemask_ps(_mm_cmple_ps(bytemuck::cast(*d), _mm_set1_ps(b))) as u32 }
-}
-
-/// Portable version of the SSE `within`.
-#[cfg(not(target_arch = "x86_64"))]
-#[inline(always)]
-fn within(d: &[f32; WIDTH], b: f32) -> u32 {
-    (0..WIDTH).filter(|&i| d[i] <= b).fold(0, |m, i| m | 1 << i)
 }
 
 /// A node of the binary build over slots `first..first + count`: `left == NONE` marks a leaf whose
@@ -403,14 +492,15 @@ impl Build<'_> {
         mid
     }
 
-    /// Collapses the binary subtree at `i` into 4-wide nodes (the largest inner child is opened
-    /// until a node has four children); returns its reference.
+    /// Collapses the binary subtree at `i` into 8-wide nodes (the largest inner child is opened
+    /// until a node has eight children); returns its reference.
     fn collapse(&self, i: u32, tris: &[[[f64; 3]; 3]], order: &[u32], nodes: &mut Vec<Node>) -> u32 {
         let b = self.bin[i as usize];
         if b.left == NONE {
             return LEAF | b.right;
         }
-        let mut kids = [b.left, b.right, NONE, NONE];
+        let mut kids = [NONE; WIDTH];
+        (kids[0], kids[1]) = (b.left, b.right);
         let mut count = 2;
         while count < WIDTH {
             let mut open = None;
@@ -487,11 +577,33 @@ impl Bvh {
     /// the new bound (the squared distance at or below which a primitive is still of interest).
     /// A box is skipped only when its true squared distance to `x` exceeds the bound.
     #[inline(always)]
-    pub(crate) fn nearest(&self, x: [f64; 3], mut bound: f64, mut test: impl FnMut(usize, f64) -> f64) {
-        if self.root & LEAF != 0 {
-            test((self.root & !LEAF) as usize, bound);
-            return;
+    pub(crate) fn nearest(&self, x: [f64; 3], bound: f64, test: impl FnMut(usize, f64) -> f64) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx") {
+                // SAFETY: the CPU supports AVX (detected just above).
+                unsafe { self.nearest_avx(x, bound, test) };
+            } else {
+                self.traverse::<SSE>(x, bound, test);
+            }
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.traverse::<PORTABLE>(x, bound, test);
+    }
+
+    /// `nearest` with the AVX kernel, the whole traversal compiled for AVX.
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn nearest_avx(&self, x: [f64; 3], bound: f64, test: impl FnMut(usize, f64) -> f64) {
+        self.traverse::<AVX>(x, bound, test);
+    }
+
+    /// What the lane kernels need of the query point `x`.
+    #[inline(always)]
+    fn query(&self, x: [f64; 3]) -> Query {
         let mut q = Query { pl: [0.0; 3], ph: [0.0; 3], x: [0.0; 3], margin: None };
         for (k, &v) in x.iter().enumerate() {
             (q.pl[k], q.ph[k]) = round_f32(v);
@@ -503,34 +615,53 @@ impl Bvh {
             q.x = x.map(|v| v as f32);
             q.margin = Some((64.0 * f64::from(f32::EPSILON) * 2.0 * big + 1e-30) as f32);
         }
+        q
+    }
+
+    /// The traversal of `nearest` with the lane kernel `ISA` (see `visit`).
+    #[inline(always)]
+    fn traverse<const ISA: u8>(&self, x: [f64; 3], mut bound: f64, mut test: impl FnMut(usize, f64) -> f64) {
+        if self.root & LEAF != 0 {
+            test((self.root & !LEAF) as usize, bound);
+            return;
+        }
+        let q = self.query(x);
         let mut b32 = bound_f32(bound);
-        let mut stack = [(0u32, 0f32); STACK];
+        // Entries 0..top are always initialised (pushes write at most at `top` before it grows),
+        // and top stays below STACK (see its bound), so the mask never wraps.
+        let mut stack = [MaybeUninit::<(u32, f32)>::uninit(); STACK];
+        let read = |stack: &[MaybeUninit<(u32, f32)>; STACK], j: usize| {
+            // SAFETY: only called with j < top, and every entry below top was written (see above).
+            unsafe { stack[j & MASK].assume_init() }
+        };
         let mut top = 0usize;
         let mut r = self.root;
         loop {
             let n = &self.nodes[r as usize];
-            let d = lower_bounds(n, &q);
-            // Leaves are tested at once; inner children are pushed, nearest on top.
-            let mut hits = within(&d, b32);
+            let (d, hits, leaves) = visit::<ISA>(n, &q, b32);
+            // Inner children are pushed, nearest on top; leaves are tested at once.
+            let mut inner = hits & !leaves;
             let pushed = top;
-            while hits != 0 {
-                let i = hits.trailing_zeros() as usize;
-                hits &= hits - 1;
+            while inner != 0 {
+                let i = inner.trailing_zeros() as usize & (WIDTH - 1);
+                inner &= inner - 1;
                 let c = n.child[i];
-                if c & LEAF != 0 {
-                    if d[i] <= b32 {
-                        bound = test((c & !LEAF) as usize, bound);
-                        b32 = bound_f32(bound);
-                    }
-                } else {
-                    prefetch(&self.nodes[c as usize]);
-                    let mut j = top;
-                    while j > pushed && stack[(j - 1) & MASK].1 < d[i] {
-                        stack[j & MASK] = stack[(j - 1) & MASK];
-                        j -= 1;
-                    }
-                    stack[j & MASK] = (c, d[i]);
-                    top += 1;
+                prefetch(&self.nodes[c as usize]);
+                let mut j = top;
+                while j > pushed && read(&stack, j - 1).1 < d[i] {
+                    stack[j & MASK].write(read(&stack, j - 1));
+                    j -= 1;
+                }
+                stack[j & MASK].write((c, d[i]));
+                top += 1;
+            }
+            let mut leaves = hits & leaves;
+            while leaves != 0 {
+                let i = leaves.trailing_zeros() as usize & (WIDTH - 1);
+                leaves &= leaves - 1;
+                if d[i] <= b32 {
+                    bound = test((n.child[i] & !LEAF) as usize, bound);
+                    b32 = bound_f32(bound);
                 }
             }
             loop {
@@ -538,10 +669,125 @@ impl Bvh {
                     return;
                 }
                 top -= 1;
-                let (c, dist) = stack[top & MASK];
+                let (c, dist) = read(&stack, top);
                 if dist <= b32 {
                     r = c;
                     break;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::triangle::Triangle;
+
+    /// A deterministic soup: small triangles scattered over a cube, a few large and thin ones,
+    /// one degenerate.
+    fn soup() -> Vec<[[f64; 3]; 3]> {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut tris = Vec::new();
+        for i in 0..700 {
+            let c = [next() * 20.0 - 10.0, next() * 20.0 - 10.0, next() * 20.0 - 10.0];
+            let size = if i % 50 == 0 { 8.0 } else { 0.7 };
+            let v = |next: &mut dyn FnMut() -> f64| {
+                [c[0] + size * (next() - 0.5), c[1] + size * (next() - 0.5), c[2] + size * (next() - 0.5)]
+            };
+            tris.push([v(&mut next), v(&mut next), v(&mut next)]);
+        }
+        tris.push([[1.0, 1.0, 1.0], [2.0, 2.0, 2.0], [3.0, 3.0, 3.0]]);
+        tris
+    }
+
+    fn points() -> Vec<[f64; 3]> {
+        (0..300)
+            .map(|i| {
+                let t = i as f64;
+                [14.0 * (0.37 * t).sin(), 13.0 * (0.23 * t).cos(), 15.0 * (0.11 * t + 0.5).sin()]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn lane_kernels_agree_bit_for_bit() {
+        let (bvh, _) = Bvh::build(&soup());
+        assert!(bvh.nodes.len() > 50);
+        for x in points() {
+            let q = bvh.query(x);
+            for n in &bvh.nodes {
+                for b in [0.0, 0.5, 4.0, 60.0, f32::INFINITY] {
+                    let (d, within, leaves) = visit_portable(n, &q, b);
+                    let bits = d.map(f32::to_bits);
+                    #[cfg(target_arch = "x86_64")]
+                    {
+                        let (ds, ws, ls) = x86::visit_sse(n, &q, b);
+                        assert_eq!((ds.map(f32::to_bits), ws, ls), (bits, within, leaves));
+                        if std::is_x86_feature_detected!("avx") {
+                            // SAFETY: AVX was detected just above.
+                            let (da, wa, la) = unsafe { x86::visit_avx(n, &q, b) };
+                            assert_eq!((da.map(f32::to_bits), wa, la), (bits, within, leaves));
+                        }
+                    }
+                    // Unused slots are NaN, never within, and count as leaves (so never pushed).
+                    for (i, &di) in d.iter().enumerate() {
+                        if n.child[i] == NONE {
+                            assert!(di.is_nan() && within & 1 << i == 0 && leaves & 1 << i != 0);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The nearest triangle through `traverse::<ISA>`: (squared distance, slot).
+    fn nearest<const ISA: u8>(bvh: &Bvh, tris: &[Triangle], x: [f64; 3]) -> (f64, usize) {
+        let mut best = (f64::INFINITY, usize::MAX);
+        bvh.traverse::<ISA>(x, f64::INFINITY, |slot, bound| {
+            let (c, _) = tris[slot].closest(x);
+            let d2 = (0..3).map(|k| (x[k] - c[k]) * (x[k] - c[k])).sum::<f64>();
+            if d2 < best.0 || (d2 == best.0 && slot < best.1) {
+                best = (d2, slot);
+                return d2 * (1.0 + 1e-12);
+            }
+            bound
+        });
+        best
+    }
+
+    #[test]
+    fn every_kernel_finds_the_brute_force_nearest() {
+        let corners = soup();
+        let (bvh, order) = Bvh::build(&corners);
+        let tris: Vec<Triangle> = order
+            .iter()
+            .map(|&i| {
+                let [a, b, c] = corners[i as usize];
+                Triangle::new(a, b, c, i)
+            })
+            .collect();
+        for x in points() {
+            let mut want = (f64::INFINITY, usize::MAX);
+            for (slot, t) in tris.iter().enumerate() {
+                let (c, _) = t.closest(x);
+                let d2 = (0..3).map(|k| (x[k] - c[k]) * (x[k] - c[k])).sum::<f64>();
+                if d2 < want.0 {
+                    want = (d2, slot);
+                }
+            }
+            assert_eq!(nearest::<PORTABLE>(&bvh, &tris, x), want);
+            #[cfg(target_arch = "x86_64")]
+            {
+                assert_eq!(nearest::<SSE>(&bvh, &tris, x), want);
+                if std::is_x86_feature_detected!("avx") {
+                    assert_eq!(nearest::<AVX>(&bvh, &tris, x), want);
                 }
             }
         }

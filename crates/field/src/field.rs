@@ -82,16 +82,16 @@ pub(crate) fn query_batch_sorted<F: DistanceField + ?Sized>(field: &F, xs: &[[f6
         let e = hi[k] - lo[k];
         if e > 0.0 { 1023.999 / e } else { 0.0 }
     });
-    let mut order: Vec<(u32, u32)> = xs
+    let keys: Vec<u64> = xs
         .par_iter()
         .with_min_len(BATCH_CHUNK)
         .enumerate()
         .map(|(i, x)| {
             let q: [u32; 3] = std::array::from_fn(|k| ((x[k] - lo[k]) * scale[k]) as u32);
-            (spread(q[0]) | spread(q[1]) << 1 | spread(q[2]) << 2, i as u32)
+            u64::from(spread(q[0]) | spread(q[1]) << 1 | spread(q[2]) << 2) << 32 | i as u64
         })
         .collect();
-    order.par_sort_unstable();
+    let order = radix_sort_codes(keys);
     // Each task writes its hits straight to their own indices: `order` is a permutation, so no two
     // tasks (and no two iterations) write the same slot, and the scatter runs on every thread.
     let slots = Slots(out.as_mut_ptr());
@@ -99,7 +99,8 @@ pub(crate) fn query_batch_sorted<F: DistanceField + ?Sized>(field: &F, xs: &[[f6
         let slots = &slots;
         // Neighbours in Morton order are close: each query starts from the previous one's target.
         let mut hint = usize::MAX;
-        for &(_, i) in order {
+        for &key in order {
+            let i = key as u32;
             let h = field.query_near(xs[i as usize], hint);
             hint = h.index;
             // SAFETY: `i < out.len()` (it indexes `xs`, of the same length), and each `i` occurs
@@ -107,6 +108,36 @@ pub(crate) fn query_batch_sorted<F: DistanceField + ?Sized>(field: &F, xs: &[[f6
             unsafe { slots.0.add(i as usize).write(h) };
         }
     });
+}
+
+/// Bits of a Morton code (10 per axis) sorted per pass of [`radix_sort_codes`].
+const RADIX_BITS: u32 = 10;
+
+/// Sorts keys `code << 32 | index` (30-bit Morton codes), given in ascending index order, by code
+/// and then index: three stable counting passes of 10 bits over the code, so equal codes keep their
+/// (ascending) index order and the result is the same as a full comparison sort of the keys. About 15
+/// instructions per key, against ~600 for a comparison sort of 100 k keys.
+fn radix_sort_codes(mut keys: Vec<u64>) -> Vec<u64> {
+    let mut other = vec![0u64; keys.len()];
+    for pass in 0..3 {
+        let shift = 32 + pass * RADIX_BITS;
+        let digit = |k: u64| ((k >> shift) & ((1 << RADIX_BITS) - 1)) as usize;
+        let mut start = [0usize; 1 << RADIX_BITS];
+        for &k in &keys {
+            start[digit(k)] += 1;
+        }
+        let mut sum = 0;
+        for s in start.iter_mut() {
+            (*s, sum) = (sum, sum + *s);
+        }
+        for &k in &keys {
+            let d = digit(k);
+            other[start[d]] = k;
+            start[d] += 1;
+        }
+        std::mem::swap(&mut keys, &mut other);
+    }
+    keys
 }
 
 /// The output slots of a sorted batch, written from several threads at distinct indices.
@@ -121,4 +152,25 @@ fn spread(v: u32) -> u32 {
     v = (v | v << 8) & 0x0300f00f;
     v = (v | v << 4) & 0x030c30c3;
     (v | v << 2) & 0x09249249
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn radix_sort_equals_comparison_sort() {
+        // Scrambled codes with many repeats and all 30 bits used, indices ascending as in a batch.
+        let keys: Vec<u64> = (0..5000u64)
+            .map(|i| {
+                let code = (i * 2_654_435_761) % 977 * 1_098_577 % (1 << 30);
+                code << 32 | i
+            })
+            .collect();
+        let mut want = keys.clone();
+        want.sort_unstable();
+        let got = radix_sort_codes(keys);
+        assert_eq!(got, want);
+        assert!(got.windows(2).any(|w| w[0] >> 32 == w[1] >> 32), "the test needs repeated codes");
+    }
 }

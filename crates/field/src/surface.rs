@@ -176,11 +176,19 @@ impl DistanceField for SurfaceField {
         let mut best = Best { d2: f64::INFINITY, c: [0.0; 3], f: Feature::Face, id: u32::MAX };
         // The hint's triangle first: its distance bounds the search from the start. Every triangle
         // within the bound is still examined, so the result does not depend on the hint.
-        let bound = match self.slots.get(hint) {
-            Some(&slot) => best.test(&self.tris[slot as usize], x, f64::INFINITY),
-            None => f64::INFINITY,
+        let (bound, hinted) = match self.slots.get(hint) {
+            Some(&slot) => (best.test(&self.tris[slot as usize], x, f64::INFINITY), slot as usize),
+            None => (f64::INFINITY, usize::MAX),
         };
-        self.bvh.nearest(x, bound, |slot, bound| best.test(&self.tris[slot], x, bound));
+        // The hint's triangle is already in `best`: measuring it again could change nothing.
+        self.bvh.nearest(
+            x,
+            bound,
+            #[inline(always)]
+            |slot, bound| {
+                if slot == hinted { bound } else { best.test(&self.tris[slot], x, bound) }
+            },
+        );
         self.finish(x, best.d2, best.c, best.id as usize, best.f)
     }
 
