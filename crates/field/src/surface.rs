@@ -5,7 +5,7 @@ use meshmatch_mesh::Surface;
 
 use crate::bvh::{Bvh, MAX_PRIMITIVES};
 use crate::error::check_finite;
-use crate::triangle::{Feature, Triangle};
+use crate::triangle::{Feature, Prism, Triangle};
 use crate::vec3::{add, cross, dot, normalize, scale, sub};
 use crate::{DistanceField, Error, Hit};
 
@@ -19,6 +19,10 @@ pub struct SurfaceField {
     bvh: Bvh,
     /// Triangles in leaf order.
     tris: Vec<Triangle>,
+    /// Their bounding planes, for a cheap lower bound before the exact test.
+    prisms: Vec<Prism>,
+    /// Largest absolute vertex coordinate (scales the rounding margin of the planes).
+    coord: f64,
     /// Per original triangle: its slot in `tris`.
     slots: Vec<u32>,
     /// Per original triangle: vertex indices.
@@ -67,7 +71,9 @@ impl SurfaceField {
         let (face_normals, edge_normals, vertex_normals, signed) = pseudonormals(vertices, &faces, &prepared);
         let corners: Vec<[[f64; 3]; 3]> = faces.iter().map(|f| f.map(|i| vertices[i as usize])).collect();
         let (bvh, order) = Bvh::build(&corners);
-        let tris = order.iter().map(|&i| prepared[i as usize]).collect();
+        let tris: Vec<Triangle> = order.iter().map(|&i| prepared[i as usize]).collect();
+        let prisms = tris.iter().map(Prism::new).collect();
+        let coord = vertices.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
         let mut slots = vec![0u32; order.len()];
         for (slot, &i) in order.iter().enumerate() {
             slots[i as usize] = slot as u32;
@@ -75,6 +81,8 @@ impl SurfaceField {
         Ok(SurfaceField {
             bvh,
             tris,
+            prisms,
+            coord,
             slots,
             faces,
             face_normals,
@@ -104,7 +112,7 @@ impl SurfaceField {
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         self.bvh.memory_bytes()
-            + self.tris.len() * (size_of::<Triangle>() + 4)
+            + self.tris.len() * (size_of::<Triangle>() + size_of::<Prism>() + 4)
             + self.faces.len() * (12 + 24 + 72)
             + self.vertex_normals.len() * 24
     }
@@ -180,13 +188,22 @@ impl DistanceField for SurfaceField {
             Some(&slot) => (best.test(&self.tris[slot as usize], x, f64::INFINITY), slot as usize),
             None => (f64::INFINITY, usize::MAX),
         };
+        // A triangle whose planes put it beyond the bound is skipped before the exact test; the
+        // margin covers the rounding of the planes and of closest points, 1e-12 of the largest
+        // coordinate (infinite, i.e. no skipping, where coordinates are too large to square).
+        let big = x.iter().fold(self.coord, |m, v| m.max(v.abs()));
+        let margin = if big < 1e150 { 1e-12 * big + f64::MIN_POSITIVE } else { f64::INFINITY };
         // The hint's triangle is already in `best`: measuring it again could change nothing.
         self.bvh.nearest(
             x,
             bound,
             #[inline(always)]
             |slot, bound| {
-                if slot == hinted { bound } else { best.test(&self.tris[slot], x, bound) }
+                if slot == hinted || self.prisms[slot].lower_bound(x, margin) > bound {
+                    bound
+                } else {
+                    best.test(&self.tris[slot], x, bound)
+                }
             },
         );
         self.finish(x, best.d2, best.c, best.id as usize, best.f)
