@@ -88,7 +88,10 @@ pub(crate) fn query_batch_sorted<F: DistanceField + ?Sized>(field: &F, xs: &[[f6
         .enumerate()
         .map(|(i, x)| {
             let q: [u32; 3] = std::array::from_fn(|k| ((x[k] - lo[k]) * scale[k]) as u32);
-            u64::from(spread(q[0]) | spread(q[1]) << 1 | spread(q[2]) << 2) << 32 | i as u64
+            let code = SPREAD[q[0] as usize & 1023]
+                | SPREAD[q[1] as usize & 1023] << 1
+                | SPREAD[q[2] as usize & 1023] << 2;
+            u64::from(code) << 32 | i as u64
         })
         .collect();
     let order = radix_sort_codes(keys);
@@ -145,8 +148,19 @@ struct Slots(*mut Hit);
 // SAFETY: the pointer is only used for writes at distinct indices (see `query_batch_sorted`).
 unsafe impl Sync for Slots {}
 
+/// `spread` of every 10-bit value (4 KB, one load per axis of a Morton code).
+static SPREAD: [u32; 1024] = {
+    let mut t = [0u32; 1024];
+    let mut v = 0;
+    while v < 1024 {
+        t[v] = spread(v as u32);
+        v += 1;
+    }
+    t
+};
+
 /// Spreads the low 10 bits of `v` to every third bit (Morton code of one axis).
-fn spread(v: u32) -> u32 {
+const fn spread(v: u32) -> u32 {
     let mut v = v & 0x3ff;
     v = (v | v << 16) & 0x030000ff;
     v = (v | v << 8) & 0x0300f00f;
