@@ -205,10 +205,44 @@ mod x86 {
 
     use super::{Node, Query, WIDTH};
 
-    /// Four lanes of an eight-lane array.
-    #[inline(always)]
-    fn half(a: &[f32; WIDTH], h: usize) -> __m128 {
-        bytemuck::cast(bytemuck::cast_ref::<[f32; WIDTH], [[f32; 4]; 2]>(a)[h])
+    /// The lower bounds of `visit` on SIMD registers, written once for both kernels so that they
+    /// do the same operations in the same order: `$ld` loads the lanes of an eight-lane array,
+    /// the other arguments name the register type's intrinsics.
+    macro_rules! lane_bounds {
+        ($n:expr, $q:expr, $ld:expr, $zero:ident, $set1:ident, $add:ident, $sub:ident, $mul:ident,
+         $max:ident, $sqrt:ident, $andnot:ident) => {{
+            let (n, q, ld) = ($n, $q, $ld);
+            let zero = $zero();
+            let mut d2 = zero;
+            for k in 0..3 {
+                // NaN only in empty slots: the query is finite, and an infinite box side meets a finite one.
+                let a = $sub(ld(&n.lo[k]), $set1(q.ph[k]));
+                let b = $sub($set1(q.pl[k]), ld(&n.hi[k]));
+                // max(0, ·) keeps the NaN of an empty slot (maxps returns its second operand on NaN).
+                let m = $max(zero, $max(a, b));
+                d2 = $add(d2, $mul(m, m));
+            }
+            if let Some(margin) = q.margin {
+                // The centre as `box_centre` computes it: (lo + hi) * 0.5 in f32.
+                let mut w = [zero; 3];
+                for (k, w) in w.iter_mut().enumerate() {
+                    let c = $mul($add(ld(&n.lo[k]), ld(&n.hi[k])), $set1(0.5));
+                    *w = $sub(c, $set1(q.x[k]));
+                }
+                let a = [ld(&n.n[0]), ld(&n.n[1]), ld(&n.n[2])];
+                let h = $add($add($mul(w[0], a[0]), $mul(w[1], a[1])), $mul(w[2], a[2]));
+                let c0 = $sub($mul(w[1], a[2]), $mul(w[2], a[1]));
+                let c1 = $sub($mul(w[2], a[0]), $mul(w[0], a[2]));
+                let c2 = $sub($mul(w[0], a[1]), $mul(w[1], a[0]));
+                let rho = $sqrt($add($add($mul(c0, c0), $mul(c1, c1)), $mul(c2, c2)));
+                let m = $set1(margin);
+                let abs_h = $andnot($set1(-0.0), h);
+                let dh = $max(zero, $sub(abs_h, $add(ld(&n.t), m)));
+                let dr = $max(zero, $sub(rho, $add(ld(&n.r), m)));
+                d2 = $max(d2, $add($mul(dh, dh), $mul(dr, dr)));
+            }
+            d2
+        }};
     }
 
     /// `visit` in two SSE halves (SSE is part of the x86_64 baseline).
@@ -216,49 +250,28 @@ mod x86 {
     pub(super) fn visit_sse(n: &Node, q: &Query, b: f32) -> ([f32; WIDTH], u32, u32) {
         let mut out = [[0f32; 4]; 2];
         let (mut within, mut leaves) = (0u32, 0u32);
+        let child: [[u32; 4]; 2] = bytemuck::cast(n.child);
         for h in 0..2 {
+            // Four lanes of an eight-lane array.
+            let ld =
+                |a: &[f32; WIDTH]| -> __m128 { bytemuck::cast(bytemuck::cast_ref::<_, [[f32; 4]; 2]>(a)[h]) };
             // SAFETY: SSE is part of the x86_64 baseline; value-only intrinsics.
             unsafe {
-                let zero = _mm_setzero_ps();
-                let mut d2 = zero;
-                for k in 0..3 {
-                    // NaN only in empty slots: the query is finite, and an infinite box side meets a finite one.
-                    let a = _mm_sub_ps(half(&n.lo[k], h), _mm_set1_ps(q.ph[k]));
-                    let b = _mm_sub_ps(_mm_set1_ps(q.pl[k]), half(&n.hi[k], h));
-                    // max(0, ·) keeps the NaN of an empty slot (maxps returns its second operand on NaN).
-                    let m = _mm_max_ps(zero, _mm_max_ps(a, b));
-                    d2 = _mm_add_ps(d2, _mm_mul_ps(m, m));
-                }
-                if let Some(margin) = q.margin {
-                    // The centre as `box_centre` computes it: (lo + hi) * 0.5 in f32.
-                    let w: [__m128; 3] = std::array::from_fn(|k| {
-                        let c =
-                            _mm_mul_ps(_mm_add_ps(half(&n.lo[k], h), half(&n.hi[k], h)), _mm_set1_ps(0.5));
-                        _mm_sub_ps(c, _mm_set1_ps(q.x[k]))
-                    });
-                    let a = [half(&n.n[0], h), half(&n.n[1], h), half(&n.n[2], h)];
-                    let hh = _mm_add_ps(
-                        _mm_add_ps(_mm_mul_ps(w[0], a[0]), _mm_mul_ps(w[1], a[1])),
-                        _mm_mul_ps(w[2], a[2]),
-                    );
-                    let c0 = _mm_sub_ps(_mm_mul_ps(w[1], a[2]), _mm_mul_ps(w[2], a[1]));
-                    let c1 = _mm_sub_ps(_mm_mul_ps(w[2], a[0]), _mm_mul_ps(w[0], a[2]));
-                    let c2 = _mm_sub_ps(_mm_mul_ps(w[0], a[1]), _mm_mul_ps(w[1], a[0]));
-                    let rho2 =
-                        _mm_add_ps(_mm_add_ps(_mm_mul_ps(c0, c0), _mm_mul_ps(c1, c1)), _mm_mul_ps(c2, c2));
-                    let rho = _mm_sqrt_ps(rho2);
-                    let m = _mm_set1_ps(margin);
-                    let abs_h = _mm_andnot_ps(_mm_set1_ps(-0.0), hh);
-                    let t = _mm_add_ps(half(&n.t, h), m);
-                    let r = _mm_add_ps(half(&n.r, h), m);
-                    let dh = _mm_max_ps(zero, _mm_sub_ps(abs_h, t));
-                    let dr = _mm_max_ps(zero, _mm_sub_ps(rho, r));
-                    let cyl = _mm_add_ps(_mm_mul_ps(dh, dh), _mm_mul_ps(dr, dr));
-                    d2 = _mm_max_ps(d2, cyl);
-                }
+                let d2 = lane_bounds!(
+                    n,
+                    q,
+                    ld,
+                    _mm_setzero_ps,
+                    _mm_set1_ps,
+                    _mm_add_ps,
+                    _mm_sub_ps,
+                    _mm_mul_ps,
+                    _mm_max_ps,
+                    _mm_sqrt_ps,
+                    _mm_andnot_ps
+                );
                 out[h] = bytemuck::cast(d2);
                 within |= (_mm_movemask_ps(_mm_cmple_ps(d2, _mm_set1_ps(b))) as u32) << (4 * h);
-                let child: [[u32; 4]; 2] = bytemuck::cast(n.child);
                 // `LEAF` is the sign bit.
                 leaves |= (_mm_movemask_ps(bytemuck::cast(child[h])) as u32) << (4 * h);
             }
@@ -274,43 +287,21 @@ mod x86 {
     #[inline]
     pub(super) unsafe fn visit_avx(n: &Node, q: &Query, b: f32) -> ([f32; WIDTH], u32, u32) {
         let ld = |a: &[f32; WIDTH]| -> __m256 { bytemuck::cast(*a) };
-        let zero = _mm256_setzero_ps();
-        let mut d2 = zero;
-        for k in 0..3 {
-            let a = _mm256_sub_ps(ld(&n.lo[k]), _mm256_set1_ps(q.ph[k]));
-            let b = _mm256_sub_ps(_mm256_set1_ps(q.pl[k]), ld(&n.hi[k]));
-            let m = _mm256_max_ps(zero, _mm256_max_ps(a, b));
-            d2 = _mm256_add_ps(d2, _mm256_mul_ps(m, m));
-        }
-        if let Some(margin) = q.margin {
-            let mut w = [zero; 3];
-            for (k, w) in w.iter_mut().enumerate() {
-                let c = _mm256_mul_ps(_mm256_add_ps(ld(&n.lo[k]), ld(&n.hi[k])), _mm256_set1_ps(0.5));
-                *w = _mm256_sub_ps(c, _mm256_set1_ps(q.x[k]));
-            }
-            let a = [ld(&n.n[0]), ld(&n.n[1]), ld(&n.n[2])];
-            let hh = _mm256_add_ps(
-                _mm256_add_ps(_mm256_mul_ps(w[0], a[0]), _mm256_mul_ps(w[1], a[1])),
-                _mm256_mul_ps(w[2], a[2]),
-            );
-            let c0 = _mm256_sub_ps(_mm256_mul_ps(w[1], a[2]), _mm256_mul_ps(w[2], a[1]));
-            let c1 = _mm256_sub_ps(_mm256_mul_ps(w[2], a[0]), _mm256_mul_ps(w[0], a[2]));
-            let c2 = _mm256_sub_ps(_mm256_mul_ps(w[0], a[1]), _mm256_mul_ps(w[1], a[0]));
-            let rho2 = _mm256_add_ps(
-                _mm256_add_ps(_mm256_mul_ps(c0, c0), _mm256_mul_ps(c1, c1)),
-                _mm256_mul_ps(c2, c2),
-            );
-            let rho = _mm256_sqrt_ps(rho2);
-            let m = _mm256_set1_ps(margin);
-            let abs_h = _mm256_andnot_ps(_mm256_set1_ps(-0.0), hh);
-            let t = _mm256_add_ps(ld(&n.t), m);
-            let r = _mm256_add_ps(ld(&n.r), m);
-            let dh = _mm256_max_ps(zero, _mm256_sub_ps(abs_h, t));
-            let dr = _mm256_max_ps(zero, _mm256_sub_ps(rho, r));
-            let cyl = _mm256_add_ps(_mm256_mul_ps(dh, dh), _mm256_mul_ps(dr, dr));
-            d2 = _mm256_max_ps(d2, cyl);
-        }
+        let d2 = lane_bounds!(
+            n,
+            q,
+            ld,
+            _mm256_setzero_ps,
+            _mm256_set1_ps,
+            _mm256_add_ps,
+            _mm256_sub_ps,
+            _mm256_mul_ps,
+            _mm256_max_ps,
+            _mm256_sqrt_ps,
+            _mm256_andnot_ps
+        );
         let within = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(d2, _mm256_set1_ps(b))) as u32;
+        // `LEAF` is the sign bit.
         let leaves = _mm256_movemask_ps(bytemuck::cast(n.child)) as u32;
         (bytemuck::cast(d2), within, leaves)
     }
