@@ -29,6 +29,12 @@ const VALID_EXTRA: usize = 20;
 const CONVERGED: f64 = 1e-3;
 /// Weight of the pull of a sliding surface node onto the patient surface.
 const SLIDE_WEIGHT: f64 = 100.0;
+/// Growth of the slide weight per continuation round (sliding only).
+const SLIDE_GROWTH: f64 = 10.0;
+/// Most continuation rounds on the slide weight.
+const SLIDE_ROUNDS: usize = 4;
+/// A sliding node this far off the surface (in units of h) ends the continuation.
+const SLIDE_TOL: f64 = 1e-3;
 /// Weight of the quality-deficit penalty (quality phase).
 const DEFICIT_WEIGHT: f64 = 50.0;
 /// How far above the target the penalty aims for a quality seed's corners.
@@ -251,6 +257,8 @@ struct Problem<'a> {
     r: f64,
     /// The patient surface the surface nodes slide on, when given.
     slide: Option<&'a dyn DistanceField>,
+    /// Weight of the pull onto it (raised by the continuation).
+    slide_weight: Cell<f64>,
     /// Per element: whether it is one of the cluster's seeds.
     seed: Vec<bool>,
     /// Per element: the scaled Jacobian it must reach (seeds) or keep (others).
@@ -386,6 +394,16 @@ impl Problem<'_> {
         m
     }
 
+    /// The largest distance of a sliding node at `pos` to the surface.
+    fn off_surface(&self, field: &dyn DistanceField, pos: &[[f64; 3]]) -> f64 {
+        self.dofs
+            .iter()
+            .zip(pos)
+            .filter(|(d, _)| matches!(d, Dof::Surface { .. }))
+            .map(|(_, &p)| field.query(p).distance.abs())
+            .fold(0.0, f64::max)
+    }
+
     /// Energy and gradient (with respect to the variables), and the min det.
     fn evaluate(
         &self,
@@ -439,9 +457,10 @@ impl Problem<'_> {
                             let hit = field.query(pos[i]);
                             if hit.distance.is_finite() {
                                 let d = hit.distance / self.h;
-                                energy += SLIDE_WEIGHT * d * d;
+                                let w = self.slide_weight.get();
+                                energy += w * d * d;
                                 for (g, n) in gp.iter_mut().zip(hit.gradient) {
-                                    *g += 2.0 * SLIDE_WEIGHT * d / self.h * n;
+                                    *g += 2.0 * w * d / self.h * n;
                                 }
                             }
                             0.0
@@ -555,6 +574,7 @@ fn solve_component(
         h,
         r,
         slide: setup.surface,
+        slide_weight: Cell::new(SLIDE_WEIGHT),
         seed,
         floor,
         aim,
@@ -654,6 +674,34 @@ fn solve_component(
     // Judge the result on the real validity test (done when the stop test judged these positions).
     let (mut end, mut end_states) = done.into_inner().unwrap_or_else(|| problem.judge(&pos));
     if let Some(field) = problem.slide {
+        // Continuation: the pull onto the surface is a penalty, so a solve
+        // stopped at validity can leave a sliding node off the surface; raise
+        // its weight and re-solve with the pure barrier (ε = 1e-10) while
+        // that keeps what was reached.
+        for _ in 0..SLIDE_ROUNDS {
+            if end.invalid > 0 || problem.off_surface(field, &pos) <= SLIDE_TOL * problem.h {
+                break;
+            }
+            problem.slide_weight.set(problem.slide_weight.get() * SLIDE_GROWTH);
+            problem.refresh_active(&pos, &mut active);
+            let saved = x.clone();
+            let info = minimize_until(
+                &mut x,
+                &lp,
+                |x, g| problem.evaluate(x, 1e-10, &active, g, &mut p_buf, &mut g_buf).0,
+                || false,
+            );
+            its += info.iterations;
+            problem.positions(&x, &mut pos);
+            let (j, st) = problem.judge(&pos);
+            if j.invalid <= end.invalid && (j.others_ok || !end.others_ok) {
+                (end, end_states) = (j, st);
+            } else {
+                x = saved;
+                problem.positions(&x, &mut pos);
+                break;
+            }
+        }
         // Put sliding nodes exactly on the surface when that keeps what was reached.
         let mut on = pos.clone();
         for (p, dof) in on.iter_mut().zip(&problem.dofs) {

@@ -93,3 +93,49 @@ fn sliding_surface_nodes_repair_a_fold_along_the_surface_and_stay_on_it() {
     println!("largest distance of a surface node to the surface: {worst:e}");
     assert!(worst < 1e-9, "a surface node is {worst} off the surface");
 }
+
+/// The CLI's case pushed further: in a 6 x 6 x 6 block of 2 mm hex8, the
+/// node next to the x = 0 face is pushed 1.5 mm (0.75 h) through it and a
+/// face node slid 0.6 mm along the face. The repair stops at validity, and
+/// with the slide pull at its first weight the face node next to the pushed
+/// one ended 0.74 mm outside the cube (the snap onto the surface would have
+/// inverted its elements again); the continuation on the slide weight brings
+/// every boundary node onto the surface.
+#[test]
+fn sliding_nodes_end_on_the_surface_after_a_node_is_pushed_through_a_face() {
+    let atlas = block(Fill::Hex, [6, 6, 6], 2.0);
+    let mut mesh = atlas.clone();
+    let id = |i: usize, j: usize, k: usize| (k * 7 + j) * 7 + i;
+    mesh.points[id(1, 3, 3)][0] = -1.5;
+    mesh.points[id(0, 2, 4)][1] += 0.6;
+    let surface = BoxSurface { lo: [0.0; 3], hi: [12.0; 3] };
+    let params = Params { surface_radius: Some(1.0), ..Params::default() };
+    let out = regularize_sliding(&mesh, Some(&atlas.points), None, &surface, &params)
+        .unwrap_or_else(|e| panic!("sliding: {e}"));
+    assert_eq!(out.report.invalid_before, 4);
+    assert_eq!(out.report.invalid_after, 0);
+    for e in 0..mesh.n_cells() {
+        let c = mesh.element_coords_in(e, &out.points);
+        let cert = certify::certify(c.kind, c.as_slice(), &certify::CertifyParams::default());
+        assert_eq!(cert.validity, certify::Validity::Valid, "element {e}");
+    }
+    let on = boundary_nodes(&mesh);
+    let (mut worst, mut node) = (0.0, 0);
+    for i in (0..mesh.n_points()).filter(|&i| on[i]) {
+        let d = surface.query(out.points[i]).distance.abs();
+        if d > worst {
+            (worst, node) = (d, i);
+        }
+        // Within the sliding radius max(r, h) = 2 mm of the matched position.
+        let m = &mesh.points[i];
+        let moved = (0..3).map(|k| (out.points[i][k] - m[k]).powi(2)).sum::<f64>().sqrt();
+        assert!(moved <= 2.0 + 1e-9, "node {i} moved {moved} mm");
+    }
+    println!(
+        "pushed 1.5 mm: largest distance of a boundary node to the surface {worst:e} mm (node {node}), \
+         min scaled Jacobian {:.3}",
+        out.report.min_scaled_jacobian_after
+    );
+    assert!(worst < 0.05, "boundary node {node} is {worst} mm off the surface");
+    assert!(out.report.min_scaled_jacobian_after > 0.5, "{}", out.report.min_scaled_jacobian_after);
+}
