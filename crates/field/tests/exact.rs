@@ -361,3 +361,37 @@ fn huge_and_tiny_coordinates_match_brute_force() {
         }
     }
 }
+
+#[test]
+fn ties_at_shared_vertices_and_edges_match_brute_force() {
+    // Queries whose closest point is a vertex or an edge shared by several triangles: all of them
+    // tie (bit-exact vertices) or nearly so, and the lowest index must win in a batch (sorted, warm
+    // started) as in the brute-force loop; the plane bounds must never skip a tying triangle.
+    let s = blob([0.0; 3], 10.0, 0.1, 24, 46);
+    let field = SurfaceField::new(&s).unwrap();
+    let mut queries = Vec::new();
+    for (i, v) in s.vertices.iter().enumerate() {
+        let l = dot(*v, *v).sqrt();
+        for f in [1.0, 1.05, 0.97, 1.3] {
+            queries.push(v.map(|c| c * f));
+        }
+        // Midpoints of an edge from this vertex, pushed outward a little.
+        let t = s.triangles[i % s.triangles.len()];
+        let (a, b) = (s.vertices[t[0]], s.vertices[t[1]]);
+        let m = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0, (a[2] + b[2]) / 2.0];
+        queries.push(m.map(|c| c * (1.0 + 0.01 / l)));
+        queries.push(m);
+    }
+    assert!(queries.len() > 4096, "the batch must be long enough to be sorted");
+    let hits = field.query_vec(&queries);
+    let mut vertex_ties = 0;
+    for (q, hit) in queries.iter().zip(&hits) {
+        let (d2, c, t) = field.brute_force(*q);
+        assert_eq!((hit.distance.abs(), hit.closest, hit.index), (d2.sqrt(), c, t), "{q:?}");
+        assert_eq!(*hit, field.query(*q));
+        if s.vertices.contains(&c) {
+            vertex_ties += 1;
+        }
+    }
+    assert!(vertex_ties > 1000, "{vertex_ties}");
+}
