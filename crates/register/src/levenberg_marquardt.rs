@@ -186,6 +186,7 @@ pub enum StopReason {
 
 /// Tolerances and caps of the solver.
 #[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default)]
 pub struct LmOptions {
     /// Iteration cap.
     pub max_iterations: usize,
@@ -217,9 +218,9 @@ impl Default for LmOptions {
 /// What the solver did.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct LmReport {
-    /// Iterations (linear solves) performed.
+    /// Trial steps evaluated.
     pub iterations: usize,
-    /// Cost ½‖r‖² + ½xᵀQx before the first iteration and after each accepted or rejected one.
+    /// Cost ½‖r‖² + ½xᵀQx before the first trial step and after each accepted or rejected one.
     pub costs: Vec<f64>,
     /// Why it stopped.
     pub stop: StopReason,
@@ -251,6 +252,16 @@ fn evaluate<P: Problem>(p: &P, x: &[f64], prior: &[(u32, u32, f64)]) -> Result<S
         cost += if i == j { 0.5 * q * x[i] * x[i] } else { q * x[i] * x[j] };
     }
     Ok(State { r, jac, cost })
+}
+
+/// After a rejected step the next one evaluated is at most this fraction of its length (μ is
+/// raised until it is). While μ is small against JᵀJ, raising it barely changes the step, and the
+/// nearest-point data terms are only piecewise smooth: a step of almost the same length is
+/// rejected again, so it is not evaluated.
+const SHRINK: f64 = 0.25;
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|a| a * a).sum::<f64>().sqrt()
 }
 
 enum Normal {
@@ -292,9 +303,11 @@ pub fn solve<P: Problem>(problem: &P, x: &mut [f64], opts: &LmOptions) -> Result
         Some(s) => Some(symbolic_factor(s)?),
         None => None,
     };
-    let mut mu = 0.0;
+    let mut mu = opts.tau;
     let mut nu = 2.0;
     let mut g0 = f64::NAN;
+    // After a rejected step, the longest next step worth evaluating (see `SHRINK`).
+    let mut max_step = f64::INFINITY;
     let (mut normal, mut g) = assemble(&state, x, &prior, &prior_pos, structure, n);
     loop {
         let gmax = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -316,48 +329,59 @@ pub fn solve<P: Problem>(problem: &P, x: &mut [f64], opts: &LmOptions) -> Result
         };
         let dmax = diag.iter().fold(0.0f64, |m, v| m.max(*v));
         let damp: Vec<f64> = diag.iter().map(|&d| d.max(1e-9 * dmax).max(1e-300)).collect();
-        if mu == 0.0 {
-            mu = opts.tau;
-        }
-        report.iterations += 1;
-        let h = match (&normal, structure, &symbolic) {
-            (Normal::Dense(hm), _, _) => dense_solve(hm, &damp, mu, &g, n),
-            (Normal::Sparse(v), Some(s), Some(sym)) => {
-                report.factorizations += 1;
-                sparse_solve(s, sym, v, &damp, mu, &g)
+        // Damp until the step solves and is no longer than `max_step`.
+        let h = loop {
+            let h = match (&normal, structure, &symbolic) {
+                (Normal::Dense(hm), _, _) => dense_solve(hm, &damp, mu, &g, n),
+                (Normal::Sparse(v), Some(s), Some(sym)) => {
+                    report.factorizations += 1;
+                    sparse_solve(s, sym, v, &damp, mu, &g)
+                }
+                _ => unreachable!("sparse normal equations always have a structure"),
+            };
+            match h {
+                Some(h) if norm(&h) <= max_step => break Some(h),
+                Some(_) => mu *= 4.0,
+                None => {
+                    mu *= nu;
+                    nu *= 2.0;
+                }
             }
-            _ => unreachable!("sparse normal equations always have a structure"),
+            if mu > 1e30 {
+                break None;
+            }
         };
         let Some(h) = h else {
-            mu *= nu;
-            nu *= 2.0;
-            report.costs.push(state.cost);
-            if mu > 1e30 {
-                report.stop = StopReason::Damping;
-                break;
-            }
-            continue;
+            report.stop = StopReason::Damping;
+            break;
         };
-        let hnorm = h.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let xnorm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if hnorm <= opts.step * (xnorm + opts.step) {
+        let hnorm = norm(&h);
+        if hnorm <= opts.step * (norm(x) + opts.step) {
             report.stop = StopReason::SmallStep;
-            report.costs.push(state.cost);
+            break;
+        }
+        let predicted: f64 =
+            0.5 * h.iter().zip(&g).zip(&damp).map(|((hi, gi), di)| hi * (mu * di * hi - gi)).sum::<f64>();
+        // Even a step that did what the model predicts would end the fit.
+        if predicted <= opts.relative_decrease * state.cost {
+            report.stop = StopReason::RelativeDecrease;
             break;
         }
         let x_new: Vec<f64> = x.iter().zip(&h).map(|(a, b)| a + b).collect();
         let trial = evaluate(problem, &x_new, &prior)?;
-        let predicted: f64 =
-            0.5 * h.iter().zip(&g).zip(&damp).map(|((hi, gi), di)| hi * (mu * di * hi - gi)).sum::<f64>();
+        report.iterations += 1;
         let actual = state.cost - trial.cost;
-        let rho = if predicted > 0.0 { actual / predicted } else { -1.0 };
+        let rho = actual / predicted;
         if rho > 0.0 && trial.cost.is_finite() {
             let old = state.cost;
             x.copy_from_slice(&x_new);
             state = trial;
             report.costs.push(state.cost);
-            mu *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+            // Nielsen's update, but at least a third off after a fair step: the damping raised to
+            // shorten steps after a rejection would otherwise linger over many good steps.
+            mu *= if rho > 0.25 { 1.0 / 3.0 } else { (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3)) };
             nu = 2.0;
+            max_step = f64::INFINITY;
             if actual <= opts.relative_decrease * old {
                 report.stop = StopReason::RelativeDecrease;
                 break;
@@ -369,10 +393,7 @@ pub fn solve<P: Problem>(problem: &P, x: &mut [f64], opts: &LmOptions) -> Result
             report.costs.push(state.cost);
             mu *= nu;
             nu *= 2.0;
-            if mu > 1e30 {
-                report.stop = StopReason::Damping;
-                break;
-            }
+            max_step = SHRINK * hnorm;
         }
     }
     Ok(report)
