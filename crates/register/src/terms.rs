@@ -2,11 +2,13 @@
 //! term (patient point → nearest deformed atlas node).
 
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use meshmatch_field::{DistanceField, Hit, PointField};
 use rayon::prelude::*;
 
 use crate::Error;
+use crate::global::Similarity;
 use crate::register::{MatchTerm, Options, Robust};
 use crate::transform::Composite;
 use crate::vec3::*;
@@ -59,6 +61,27 @@ pub(crate) struct Context<'a> {
     /// 8th nearest matched node of the same term, so that a patient point sampled from the same
     /// surface is within τ of a node and the term vanishes at the truth.
     pub tau: Vec<f64>,
+    /// Per pair, the index of its last hit: the next query of the pair starts there
+    /// ([`DistanceField::query_near`]), since the pairs move little from one evaluation to the next.
+    hints: Vec<AtomicUsize>,
+    /// Per term, the field over its matched nodes at rest (built with τ; `None` for empty terms).
+    rest: Vec<Option<PointField>>,
+    /// Per term and symmetric point, its last nearest node, where its next query starts.
+    sym_hints: Vec<Vec<AtomicUsize>>,
+}
+
+/// The similarity `c` is, when it has no warp and no spline: under it the nearest moved node to
+/// a point q is the nearest rest node to the preimage of q (distances all scale by s).
+pub(crate) fn similarity_of(c: &Composite) -> Option<&Similarity> {
+    let w = &c.warp;
+    let identity = w.matrix == IDENTITY && w.translation == [0.0; 3] && w.quadratic == [[0.0; 6]; 3];
+    (identity && c.spline.is_none()).then_some(&c.rigid)
+}
+
+/// The preimage of `q` under the similarity `s`: c + Rᵀ(q − c − t)/s.
+fn inverse_apply(s: &Similarity, q: [f64; 3]) -> [f64; 3] {
+    let r = transpose(&rotation_matrix(s.rotation));
+    add(scale(mat_vec(&r, sub(sub(q, s.center), s.translation)), 1.0 / s.scale), s.center)
 }
 
 impl<'a> Context<'a> {
@@ -69,7 +92,18 @@ impl<'a> Context<'a> {
             ranges.push(start..start + t.nodes.len());
             start += t.nodes.len();
         }
-        Context { atlas, terms, opts, pairs: Vec::new(), ranges, sym: Vec::new(), tau: Vec::new() }
+        Context {
+            atlas,
+            terms,
+            opts,
+            pairs: Vec::new(),
+            ranges,
+            sym: Vec::new(),
+            tau: Vec::new(),
+            hints: Vec::new(),
+            rest: Vec::new(),
+            sym_hints: Vec::new(),
+        }
     }
 
     fn ensure_tau(&mut self) -> Result<(), Error> {
@@ -77,8 +111,10 @@ impl<'a> Context<'a> {
             return Ok(());
         }
         let mut tau = Vec::new();
+        self.rest.clear();
         for t in self.terms {
             if t.nodes.is_empty() {
+                self.rest.push(None);
                 continue;
             }
             let pts: Vec<[f64; 3]> = t.nodes.iter().map(|&i| self.atlas[i]).collect();
@@ -89,6 +125,7 @@ impl<'a> Context<'a> {
                 let near = field.nearest_n(p, k);
                 near.last().map_or(0.0, |&j| norm(sub(pts[j], p)))
             }));
+            self.rest.push(Some(field));
         }
         self.tau = tau;
         Ok(())
@@ -121,6 +158,12 @@ impl<'a> Context<'a> {
             };
             self.sym.push(SymTerm { points, coef: c });
         }
+        self.hints = (0..self.pairs.len()).map(|_| AtomicUsize::new(usize::MAX)).collect();
+        self.sym_hints = self
+            .sym
+            .iter()
+            .map(|s| s.points.iter().map(|_| AtomicUsize::new(usize::MAX)).collect())
+            .collect();
         Ok(())
     }
 
@@ -137,21 +180,50 @@ impl<'a> Context<'a> {
         self.pairs.par_iter().map(|p| c.apply(self.atlas[p.node])).collect()
     }
 
-    /// The patient data seen from each moved pair (each term queries its own field).
+    /// The patient data seen from each moved pair (each term queries its own field), each query
+    /// starting from the pair's previous hit.
     pub fn query(&self, moved: &[[f64; 3]]) -> Vec<Hit> {
         let mut hits = vec![Hit::default(); moved.len()];
         for (t, r) in self.terms.iter().zip(&self.ranges) {
-            t.field.query_batch(&moved[r.clone()], &mut hits[r.clone()]);
+            let (xs, out) = (&moved[r.clone()], &mut hits[r.clone()]);
+            match self.hints.get(r.clone()).filter(|_| moved.len() == self.hints.len()) {
+                Some(hints) => {
+                    out.par_iter_mut().zip(xs).zip(hints).with_min_len(256).for_each(|((o, &x), h)| {
+                        *o = t.field.query_near(x, h.load(Ordering::Relaxed));
+                        h.store(o.index, Ordering::Relaxed);
+                    })
+                }
+                None => t.field.query_batch(xs, out),
+            }
         }
         hits
     }
 
     /// For every symmetric point of every term, the index (into the pairs) of its nearest moved node.
-    fn nearest_nodes(&self, moved: &[[f64; 3]]) -> Result<Vec<Vec<usize>>, Error> {
+    /// When the nodes moved by a similarity `sim`, the rest nodes' field answers (from each point's
+    /// last answer); otherwise a tree over the moved nodes is built.
+    fn nearest_nodes(&self, moved: &[[f64; 3]], sim: Option<&Similarity>) -> Result<Vec<Vec<usize>>, Error> {
         let mut out = Vec::with_capacity(self.sym.len());
-        for (s, r) in self.sym.iter().zip(&self.ranges) {
+        for (t, (s, r)) in self.sym.iter().zip(&self.ranges).enumerate() {
             if s.points.is_empty() || r.is_empty() {
                 out.push(Vec::new());
+                continue;
+            }
+            let rest = self.rest.get(t).and_then(Option::as_ref);
+            let hints = self.sym_hints.get(t).filter(|h| h.len() == s.points.len());
+            if let (Some(sim), Some(rest), Some(hints)) = (sim, rest, hints) {
+                let near = s
+                    .points
+                    .par_iter()
+                    .zip(hints)
+                    .with_min_len(256)
+                    .map(|(&q, h)| {
+                        let i = rest.query_near(inverse_apply(sim, q), h.load(Ordering::Relaxed)).index;
+                        h.store(i, Ordering::Relaxed);
+                        r.start + i
+                    })
+                    .collect();
+                out.push(near);
                 continue;
             }
             let field = PointField::new(moved[r.clone()].to_vec())
@@ -162,8 +234,13 @@ impl<'a> Context<'a> {
     }
 
     /// The symmetric pairs of the points kept by `masks` that lie beyond their node's hinge radius.
-    pub fn sym_matches(&self, moved: &[[f64; 3]], masks: &Masks) -> Result<Vec<SymMatch>, Error> {
-        let nearest = self.nearest_nodes(moved)?;
+    pub fn sym_matches(
+        &self,
+        moved: &[[f64; 3]],
+        masks: &Masks,
+        sim: Option<&Similarity>,
+    ) -> Result<Vec<SymMatch>, Error> {
+        let nearest = self.nearest_nodes(moved, sim)?;
         let mut out = Vec::new();
         for (t, (s, near)) in self.sym.iter().zip(&nearest).enumerate() {
             for (k, &pair) in near.iter().enumerate() {
@@ -186,8 +263,8 @@ impl<'a> Context<'a> {
     }
 
     /// |q − T(m)| for every symmetric point, per term.
-    fn sym_distances(&self, moved: &[[f64; 3]]) -> Result<Vec<Vec<f64>>, Error> {
-        let nearest = self.nearest_nodes(moved)?;
+    fn sym_distances(&self, moved: &[[f64; 3]], sim: Option<&Similarity>) -> Result<Vec<Vec<f64>>, Error> {
+        let nearest = self.nearest_nodes(moved, sim)?;
         Ok(self
             .sym
             .iter()
@@ -208,7 +285,7 @@ impl<'a> Context<'a> {
         let sigma: Vec<f64> = self.pairs.iter().map(|p| self.sigma_of(p)).collect();
         let data = robust_keep(&d, &sigma, robust);
         let sym = if self.has_sym() {
-            let sd = self.sym_distances(&moved)?;
+            let sd = self.sym_distances(&moved, similarity_of(c))?;
             sd.iter()
                 .zip(&self.ranges)
                 .map(|(dt, r)| {
@@ -230,7 +307,7 @@ impl<'a> Context<'a> {
         let d: Vec<f64> = self.query(&moved).iter().map(|h| h.distance.abs()).collect();
         let mut s = trimmed_mean_sq(&d, keep);
         if self.has_sym() {
-            let all: Vec<f64> = self.sym_distances(&moved)?.into_iter().flatten().collect();
+            let all: Vec<f64> = self.sym_distances(&moved, similarity_of(c))?.into_iter().flatten().collect();
             s += trimmed_mean_sq(&all, keep);
         }
         Ok(s)
