@@ -8,7 +8,7 @@ use meshmatch_field::{DistanceField, Hit, PointField};
 use rayon::prelude::*;
 
 use crate::Error;
-use crate::global::Similarity;
+use crate::global::{Quadratic, Similarity};
 use crate::register::{MatchTerm, Options, Robust};
 use crate::transform::Composite;
 use crate::vec3::*;
@@ -66,15 +66,12 @@ pub(crate) struct Context<'a> {
     hints: Vec<AtomicUsize>,
     /// Per term, the field over its matched nodes at rest (built with τ; `None` for empty terms).
     rest: Vec<Option<PointField>>,
-    /// Per term and symmetric point, its last nearest node, where its next query starts.
-    sym_hints: Vec<Vec<AtomicUsize>>,
 }
 
 /// The similarity `c` is, when it has no warp and no spline: under it the nearest moved node to
 /// a point q is the nearest rest node to the preimage of q (distances all scale by s).
 pub(crate) fn similarity_of(c: &Composite) -> Option<&Similarity> {
-    let w = &c.warp;
-    let identity = w.matrix == IDENTITY && w.translation == [0.0; 3] && w.quadratic == [[0.0; 6]; 3];
+    let identity = c.warp == Quadratic::identity(c.warp.center, c.warp.length);
     (identity && c.spline.is_none()).then_some(&c.rigid)
 }
 
@@ -102,7 +99,6 @@ impl<'a> Context<'a> {
             tau: Vec::new(),
             hints: Vec::new(),
             rest: Vec::new(),
-            sym_hints: Vec::new(),
         }
     }
 
@@ -159,11 +155,6 @@ impl<'a> Context<'a> {
             self.sym.push(SymTerm { points, coef: c });
         }
         self.hints = (0..self.pairs.len()).map(|_| AtomicUsize::new(usize::MAX)).collect();
-        self.sym_hints = self
-            .sym
-            .iter()
-            .map(|s| s.points.iter().map(|_| AtomicUsize::new(usize::MAX)).collect())
-            .collect();
         Ok(())
     }
 
@@ -200,8 +191,8 @@ impl<'a> Context<'a> {
     }
 
     /// For every symmetric point of every term, the index (into the pairs) of its nearest moved node.
-    /// When the nodes moved by a similarity `sim`, the rest nodes' field answers (from each point's
-    /// last answer); otherwise a tree over the moved nodes is built.
+    /// When the nodes moved by a similarity `sim`, the rest nodes' field answers at the points'
+    /// preimages; otherwise a tree over the moved nodes is built.
     fn nearest_nodes(&self, moved: &[[f64; 3]], sim: Option<&Similarity>) -> Result<Vec<Vec<usize>>, Error> {
         let mut out = Vec::with_capacity(self.sym.len());
         for (t, (s, r)) in self.sym.iter().zip(&self.ranges).enumerate() {
@@ -209,21 +200,9 @@ impl<'a> Context<'a> {
                 out.push(Vec::new());
                 continue;
             }
-            let rest = self.rest.get(t).and_then(Option::as_ref);
-            let hints = self.sym_hints.get(t).filter(|h| h.len() == s.points.len());
-            if let (Some(sim), Some(rest), Some(hints)) = (sim, rest, hints) {
-                let near = s
-                    .points
-                    .par_iter()
-                    .zip(hints)
-                    .with_min_len(256)
-                    .map(|(&q, h)| {
-                        let i = rest.query_near(inverse_apply(sim, q), h.load(Ordering::Relaxed)).index;
-                        h.store(i, Ordering::Relaxed);
-                        r.start + i
-                    })
-                    .collect();
-                out.push(near);
+            if let (Some(sim), Some(rest)) = (sim, self.rest.get(t).and_then(Option::as_ref)) {
+                let preimages: Vec<[f64; 3]> = s.points.par_iter().map(|&q| inverse_apply(sim, q)).collect();
+                out.push(rest.query_vec(&preimages).iter().map(|h| r.start + h.index).collect());
                 continue;
             }
             let field = PointField::new(moved[r.clone()].to_vec())
