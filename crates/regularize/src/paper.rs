@@ -6,11 +6,9 @@
 
 use crate::fast_hash::IndexMap as HashMap;
 
-use meshmatch_mesh::CellType;
-
 use crate::bernstein::{self, MAX_POINTS};
 use crate::corner_tets::{add, mean_edge, norm, scale, sub};
-use crate::setup::{Setup, element_state, states};
+use crate::setup::{MAX_LINEAR, Setup, element_state, gather, states};
 use crate::{Error, Params, Regularized, Strategy};
 
 /// First step, as a fraction of the local edge length.
@@ -33,9 +31,6 @@ const BANDS: [f64; 3] = [1.0, 2.0, 5.0];
 const PATIENCE: usize = 10;
 /// Most rings of neighbouring elements whose nodes the widening adds.
 const MAX_RINGS: usize = 3;
-
-/// Most nodes of a linear kind (hex8).
-const MAX_LINEAR: usize = 8;
 
 /// Runs `paper`.
 pub(crate) fn run(setup: &Setup, params: &Params) -> Result<Regularized, Error> {
@@ -78,9 +73,7 @@ pub(crate) fn run(setup: &Setup, params: &Params) -> Result<Regularized, Error> 
             }
         }
         // The certified states of the elements around the moved nodes.
-        let mut around: Vec<usize> = moved.iter().flat_map(|&j| setup.adj.of(j).iter().copied()).collect();
-        around.sort_unstable();
-        around.dedup();
+        let around = setup.adj.around(&moved);
         for &e in &around {
             touched[e] = true;
             invalid[e] = !element_state(mesh, &points, e).valid;
@@ -170,9 +163,7 @@ fn step(setup: &Setup, merit: &mut Merit, points: &mut [[f64; 3]], j: usize, w: 
 /// halved until the elements around them are less violated in all.
 /// Returns whether they moved.
 fn group_step(setup: &Setup, merit: &mut Merit, points: &mut [[f64; 3]], nodes: &[usize]) -> bool {
-    let mut elements: Vec<usize> = nodes.iter().flat_map(|&j| setup.adj.of(j).iter().copied()).collect();
-    elements.sort_unstable();
-    elements.dedup();
+    let elements = setup.adj.around(nodes);
     let before = merit.value_of(points, &elements);
     if before <= 0.0 {
         return false;
@@ -256,7 +247,7 @@ impl Merit<'_> {
         let mut g = [0.0; 3];
         for &e in self.setup.adj.of(j) {
             let m = self.margin(e);
-            let (kind, xyz, n) = gather(self.setup, points, e);
+            let (kind, xyz, n) = gather(self.setup.mesh, points, e);
             let mut grad = [[0.0; 3]; MAX_LINEAR];
             let (v, _) = bernstein::accumulate(
                 kind,
@@ -281,7 +272,7 @@ impl Merit<'_> {
         let mut sum = 0.0;
         for &e in elements {
             let m = self.margin(e);
-            let (kind, xyz, n) = gather(self.setup, points, e);
+            let (kind, xyz, n) = gather(self.setup.mesh, points, e);
             let mut b = [0.0; MAX_POINTS];
             let k = bernstein::coefficients(kind, &xyz[..n], &mut b);
             sum += b[..k].iter().map(|&v| (m - v).max(0.0)).sum::<f64>();
@@ -290,23 +281,13 @@ impl Merit<'_> {
     }
 }
 
-/// The kind and node coordinates of element `e` at `points`.
-fn gather(setup: &Setup, points: &[[f64; 3]], e: usize) -> (CellType, [[f64; 3]; MAX_LINEAR], usize) {
-    let nodes = setup.mesh.cell(e);
-    let mut xyz = [[0.0; 3]; MAX_LINEAR];
-    for (dst, &n) in xyz.iter_mut().zip(nodes) {
-        *dst = points[n];
-    }
-    (setup.mesh.cell_types[e], xyz, nodes.len().min(MAX_LINEAR))
-}
-
 /// Mean edge length of the elements around `node`.
 fn local_edge(setup: &Setup, points: &[[f64; 3]], node: usize) -> f64 {
     let elems = setup.adj.of(node);
     let sum: f64 = elems
         .iter()
         .map(|&e| {
-            let (kind, xyz, n) = gather(setup, points, e);
+            let (kind, xyz, n) = gather(setup.mesh, points, e);
             mean_edge(kind, &xyz[..n])
         })
         .sum();

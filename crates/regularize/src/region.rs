@@ -37,6 +37,14 @@ impl Adjacency {
     pub(crate) fn of(&self, node: usize) -> &[usize] {
         &self.elements[self.offsets[node]..self.offsets[node + 1]]
     }
+
+    /// Elements that use any of `nodes`, sorted, each once.
+    pub(crate) fn around(&self, nodes: &[usize]) -> Vec<usize> {
+        let mut elements: Vec<usize> = nodes.iter().flat_map(|&j| self.of(j).iter().copied()).collect();
+        elements.sort_unstable();
+        elements.dedup();
+        elements
+    }
 }
 
 /// The seeds plus `rings` layers of node-sharing neighbours, sorted; elements

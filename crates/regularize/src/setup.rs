@@ -25,17 +25,27 @@ pub(crate) struct ElementState {
 }
 
 /// Most nodes of a linear kind (hex8).
-const MAX_LINEAR: usize = 8;
+pub(crate) const MAX_LINEAR: usize = 8;
 
-/// The state of element `e` (of a linear kind) at `points`.
-pub(crate) fn element_state(mesh: &Mesh, points: &[[f64; 3]], e: usize) -> ElementState {
-    // Gathers the (at most 8) nodes instead of a whole `ElementCoords` (27 nodes).
+/// The kind of element `e` (of a linear kind), its node coordinates at `points` and their number:
+/// the (at most 8) nodes instead of a whole `ElementCoords` (27 nodes).
+pub(crate) fn gather(
+    mesh: &Mesh,
+    points: &[[f64; 3]],
+    e: usize,
+) -> (CellType, [[f64; 3]; MAX_LINEAR], usize) {
     let nodes = mesh.cell(e);
     let mut xyz = [[0.0; 3]; MAX_LINEAR];
     for (dst, &n) in xyz.iter_mut().zip(nodes) {
         *dst = points[n];
     }
-    state_of(mesh.cell_types[e], &xyz[..nodes.len().min(MAX_LINEAR)])
+    (mesh.cell_types[e], xyz, nodes.len().min(MAX_LINEAR))
+}
+
+/// The state of element `e` (of a linear kind) at `points`.
+pub(crate) fn element_state(mesh: &Mesh, points: &[[f64; 3]], e: usize) -> ElementState {
+    let (kind, xyz, n) = gather(mesh, points, e);
+    state_of(kind, &xyz[..n])
 }
 
 /// The state of an element of this kind with these node coordinates.
