@@ -97,6 +97,13 @@ fn vtp_surface_round_trips() {
     assert_eq!(meshmatch_io::read_surface(&path).unwrap(), s);
 }
 
+/// The bytes `write_mesh` puts at `path` when run in a pool of `threads` threads.
+fn write_with_threads(mesh: &meshmatch_mesh::Mesh, path: &std::path::Path, threads: usize) -> Vec<u8> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| meshmatch_io::write_mesh(mesh, path)).unwrap();
+    std::fs::read(path).unwrap()
+}
+
 #[test]
 fn vtu_blocks_compress_to_the_same_bytes_at_any_thread_count() {
     // 8,000 hex8: every array spans several 32 KiB zlib blocks.
@@ -107,12 +114,8 @@ fn vtu_blocks_compress_to_the_same_bytes_at_any_thread_count() {
     }
     mesh.point_data.push(DataArray::f64("x", 1, mesh.points.iter().map(|p| p[0] * p[1]).collect()));
     let dir = tempfile::tempdir().unwrap();
-    let write = |threads: usize| {
-        let path = dir.path().join(format!("t{threads}.vtu"));
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| meshmatch_io::write_mesh(&mesh, &path)).unwrap();
-        std::fs::read(&path).unwrap()
-    };
+    let write =
+        |threads: usize| write_with_threads(&mesh, &dir.path().join(format!("t{threads}.vtu")), threads);
     let one = write(1);
     assert!(one.len() > 100_000, "{} bytes", one.len());
     assert_eq!(write(3), one);
@@ -131,10 +134,8 @@ fn legacy_vtk_lines_are_the_same_bytes_at_any_thread_count() {
     mesh.point_data.push(DataArray::f64("u", 3, u));
     let dir = tempfile::tempdir().unwrap();
     let write = |threads: usize| {
-        let path = dir.path().join(format!("t{threads}.vtk"));
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| meshmatch_io::write_mesh(&mesh, &path)).unwrap();
-        std::fs::read_to_string(&path).unwrap()
+        String::from_utf8(write_with_threads(&mesh, &dir.path().join(format!("t{threads}.vtk")), threads))
+            .unwrap()
     };
     let one = write(1);
     // The line of the last node, as a sequential writer prints it.
