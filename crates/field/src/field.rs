@@ -44,6 +44,20 @@ pub trait DistanceField: Sync {
         });
     }
 
+    /// Queries every point of `xs` into `out` as [`DistanceField::query_batch`] does, where the
+    /// field can use them starting each query from `hints[i]` (the index of a hit at a nearby
+    /// point), then sets `hints` to the hits' indices. The default ignores the hints.
+    ///
+    /// # Panics
+    /// If `xs`, `hints` and `out` differ in length (a programming error, not bad input).
+    fn query_batch_near(&self, xs: &[[f64; 3]], hints: &mut [usize], out: &mut [Hit]) {
+        assert_eq!(xs.len(), hints.len(), "query_batch_near: {} points but {} hints", xs.len(), hints.len());
+        self.query_batch(xs, out);
+        for (h, o) in hints.iter_mut().zip(out.iter()) {
+            *h = o.index;
+        }
+    }
+
     /// Axis-aligned bounding box [min, max] of the target, when known.
     fn bounds(&self) -> Option<[[f64; 3]; 2]> {
         None

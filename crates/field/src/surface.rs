@@ -2,6 +2,7 @@
 //! angle-weighted pseudonormals when the surface is closed and oriented.
 
 use meshmatch_mesh::Surface;
+use rayon::prelude::*;
 
 use crate::bvh::{Bvh, MAX_PRIMITIVES};
 use crate::error::check_finite;
@@ -174,6 +175,21 @@ impl DistanceField for SurfaceField {
     #[inline]
     fn query(&self, x: [f64; 3]) -> Hit {
         self.query_near(x, usize::MAX)
+    }
+
+    fn query_batch_near(&self, xs: &[[f64; 3]], hints: &mut [usize], out: &mut [Hit]) {
+        assert_eq!(xs.len(), hints.len(), "query_batch_near: {} points but {} hints", xs.len(), hints.len());
+        assert_eq!(
+            xs.len(),
+            out.len(),
+            "query_batch_near: {} points but {} output slots",
+            xs.len(),
+            out.len()
+        );
+        out.par_iter_mut().zip(xs).zip(hints).with_min_len(256).for_each(|((o, &x), h)| {
+            *o = self.query_near(x, *h);
+            *h = o.index;
+        });
     }
 
     #[inline]

@@ -282,6 +282,15 @@ fn batch_equals_single_queries_at_any_thread_count() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         let batch = pool.install(|| field.query_vec(&xs));
         assert_eq!(batch, single, "{threads} threads");
+        // From hints (none, far, out of range, then the hits themselves) the same hits, and the
+        // hints become their indices.
+        let mut hints: Vec<usize> = (0..xs.len()).map(|i| [usize::MAX, 7 * i, 0][i % 3]).collect();
+        for _ in 0..2 {
+            let mut out = vec![meshmatch_field::Hit::default(); xs.len()];
+            pool.install(|| field.query_batch_near(&xs, &mut hints, &mut out));
+            assert_eq!(out, single, "{threads} threads, from hints");
+            assert!(hints.iter().zip(&single).all(|(h, s)| *h == s.index));
+        }
     }
 }
 

@@ -2,7 +2,7 @@
 //! term (patient point → nearest deformed atlas node).
 
 use std::ops::Range;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 use meshmatch_field::{DistanceField, Hit, PointField};
 use rayon::prelude::*;
@@ -61,9 +61,10 @@ pub(crate) struct Context<'a> {
     /// 8th nearest matched node of the same term, so that a patient point sampled from the same
     /// surface is within τ of a node and the term vanishes at the truth.
     pub tau: Vec<f64>,
-    /// Per pair, the index of its last hit: the next query of the pair starts there
-    /// ([`DistanceField::query_near`]), since the pairs move little from one evaluation to the next.
-    hints: Vec<AtomicUsize>,
+    /// Per pair, the index of its last hit: the next query of the pair starts there where the
+    /// field can use it ([`DistanceField::query_batch_near`]), since the pairs move little from
+    /// one evaluation to the next.
+    hints: Mutex<Vec<usize>>,
     /// Per term, the field over its matched nodes at rest (built with τ; `None` for empty terms).
     rest: Vec<Option<PointField>>,
 }
@@ -97,7 +98,7 @@ impl<'a> Context<'a> {
             ranges,
             sym: Vec::new(),
             tau: Vec::new(),
-            hints: Vec::new(),
+            hints: Mutex::new(Vec::new()),
             rest: Vec::new(),
         }
     }
@@ -154,7 +155,7 @@ impl<'a> Context<'a> {
             };
             self.sym.push(SymTerm { points, coef: c });
         }
-        self.hints = (0..self.pairs.len()).map(|_| AtomicUsize::new(usize::MAX)).collect();
+        self.hints = Mutex::new(vec![usize::MAX; self.pairs.len()]);
         Ok(())
     }
 
@@ -175,15 +176,12 @@ impl<'a> Context<'a> {
     /// starting from the pair's previous hit.
     pub fn query(&self, moved: &[[f64; 3]]) -> Vec<Hit> {
         let mut hits = vec![Hit::default(); moved.len()];
+        let mut hints = self.hints.lock().unwrap_or_else(|e| e.into_inner());
         for (t, r) in self.terms.iter().zip(&self.ranges) {
             let (xs, out) = (&moved[r.clone()], &mut hits[r.clone()]);
-            match self.hints.get(r.clone()).filter(|_| moved.len() == self.hints.len()) {
-                Some(hints) => {
-                    out.par_iter_mut().zip(xs).zip(hints).with_min_len(256).for_each(|((o, &x), h)| {
-                        *o = t.field.query_near(x, h.load(Ordering::Relaxed));
-                        h.store(o.index, Ordering::Relaxed);
-                    })
-                }
+            match hints.get_mut(r.clone()).filter(|h| h.len() == xs.len() && moved.len() == self.pairs.len())
+            {
+                Some(h) => t.field.query_batch_near(xs, h, out),
                 None => t.field.query_batch(xs, out),
             }
         }
