@@ -1,8 +1,8 @@
 //! Bounding-volume hierarchy for nearest-triangle search: a binned surface-area-heuristic binary
 //! build collapsed into an 8-wide tree whose nodes hold their children's boxes and bounding
 //! cylinders in f32 (one coordinate of all eight children side by side, so one query bounds the
-//! eight children in SIMD lanes: AVX when the CPU has it, else two SSE halves), one triangle per
-//! leaf, and a stack-based traversal that never allocates.
+//! eight children in SIMD lanes: AVX when the CPU has it, else two SSE halves), leaves of up to
+//! four triangles, and a stack-based traversal that never allocates.
 
 use std::mem::MaybeUninit;
 
@@ -12,9 +12,6 @@ use crate::vec3::{add, cross, dot, normalize, sub};
 const BINS: usize = 16;
 /// Below this depth the build splits at the median, so the binary tree is at most 40 + 28 deep.
 const SAH_DEPTH: usize = 40;
-/// Groups of at most this many primitives are split at the median (binning them costs more than
-/// it gains).
-const SAH_MIN: usize = 4;
 /// Children per node.
 const WIDTH: usize = 8;
 /// Traversal stack depth: at most 7 entries stay per level of a tree at most 68 deep, plus the 8
@@ -22,12 +19,18 @@ const WIDTH: usize = 8;
 /// `STACK - 1` need no bounds check.
 const STACK: usize = 512;
 const MASK: usize = STACK - 1;
-/// Marks a child reference as a leaf: `LEAF | slot`.
+/// Most primitives a leaf holds: leaf `l` owns slots `LEAF_SIZE * l..LEAF_SIZE * (l + 1)`, the
+/// unused ones padding.
+pub(crate) const LEAF_SIZE: usize = 4;
+/// Marks a child reference as a leaf: `LEAF | (count − 1) << COUNT_SHIFT | leaf index`.
 const LEAF: u32 = 1 << 31;
-/// An unused child slot (its box is empty and it is never entered).
+/// Where a leaf reference keeps its primitive count less one (two bits).
+const COUNT_SHIFT: u32 = 28;
+/// An unused child slot (its box is empty and it is never entered; no leaf has this reference,
+/// as there are fewer than 2²⁸ − 1 leaves).
 const NONE: u32 = u32::MAX;
 /// Most primitives a tree holds.
-pub(crate) const MAX_PRIMITIVES: usize = 1 << 28;
+pub(crate) const MAX_PRIMITIVES: usize = 1 << COUNT_SHIFT;
 /// Query coordinates are clamped to ±this in f32 (a box distance from a clamped point never exceeds
 /// the true one when the boxes lie within it; farther boxes are infinite either way).
 const F32_CLAMP: f64 = 1e30;
@@ -137,6 +140,23 @@ fn bound_f32(b: f64) -> f32 {
     let t = b * (1.0 + 4e-6) + 1e-37;
     let f = t as f32;
     if f64::from(f) < t { f.next_up() } else { f }
+}
+
+/// A pruning bound: a squared distance, and in f32 for the lane kernels (see `bound_f32`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Bound {
+    /// The squared distance at or below which a primitive is still of interest.
+    pub(crate) f64: f64,
+    /// At least `f64 (1 + 4e-6)`, rounded up to f32.
+    pub(crate) f32: f32,
+}
+
+impl Bound {
+    /// The bound `b` (a squared distance).
+    #[inline(always)]
+    pub(crate) fn new(b: f64) -> Bound {
+        Bound { f64: b, f32: bound_f32(b) }
+    }
 }
 
 /// Which lane kernel a traversal uses (a const generic, so each is compiled into its own loop).
@@ -343,6 +363,27 @@ fn cylinder(tris: &[[[f64; 3]; 3]], slots: &[u32], c: [f32; 3]) -> ([f32; 3], f3
     (n, up(r + pad), up(t + pad))
 }
 
+/// The lane of `mask` (not empty) whose `d` is smallest (by `<`, scanning the lanes upward).
+#[inline(always)]
+pub(crate) fn nearest_lane<T: PartialOrd + Copy, const N: usize>(mask: u32, d: &[T; N]) -> usize {
+    let mut i = mask.trailing_zeros() as usize % N;
+    let mut m = mask & (mask - 1);
+    while m != 0 {
+        let l = m.trailing_zeros() as usize % N;
+        m &= m - 1;
+        if d[l] < d[i] {
+            i = l;
+        }
+    }
+    i
+}
+
+/// The leaf index and primitive count of a leaf reference.
+#[inline(always)]
+fn split_leaf(r: u32) -> (usize, usize) {
+    ((r & ((1 << COUNT_SHIFT) - 1)) as usize, ((r >> COUNT_SHIFT) & 3) as usize + 1)
+}
+
 /// Asks the cache for the six lines of `node` before the traversal needs them.
 #[inline(always)]
 fn prefetch(node: &Node) {
@@ -361,8 +402,8 @@ fn prefetch(node: &Node) {
     let _ = node;
 }
 
-/// A node of the binary build over slots `first..first + count`: `left == NONE` marks a leaf whose
-/// primitive slot is `right`.
+/// A node of the binary build over `order[first..first + count]`; `left == NONE` marks a node
+/// that is not split (at most `LEAF_SIZE` primitives).
 #[derive(Clone, Copy)]
 struct BinNode {
     bounds: Aabb,
@@ -379,7 +420,7 @@ struct Build<'a> {
 }
 
 impl Build<'_> {
-    /// Builds the binary subtree over `order` (primitive slots `offset..`); returns its index.
+    /// Builds the binary subtree over `order` (`order[offset..]` of the whole); returns its index.
     fn node(&mut self, order: &mut [u32], offset: usize, depth: usize) -> u32 {
         let mut bounds = EMPTY;
         let mut cb = EMPTY;
@@ -392,11 +433,11 @@ impl Build<'_> {
         self.bin.push(BinNode {
             bounds,
             left: NONE,
-            right: offset as u32,
+            right: NONE,
             first: offset as u32,
             count: order.len() as u32,
         });
-        if order.len() > 1 {
+        if order.len() > LEAF_SIZE {
             let mid = self.split(order, &cb, depth);
             let (left, right) = order.split_at_mut(mid);
             let l = self.node(left, offset, depth + 1);
@@ -418,7 +459,7 @@ impl Build<'_> {
         } else {
             2
         };
-        if depth < SAH_DEPTH && n > SAH_MIN && ext[longest] > 0.0 {
+        if depth < SAH_DEPTH && ext[longest] > 0.0 {
             // Binned SAH: cost of a split = |L| area(L) + |R| area(R).
             let mut best = (f64::INFINITY, 0usize, 0usize);
             for (axis, &e) in ext.iter().enumerate() {
@@ -484,11 +525,22 @@ impl Build<'_> {
     }
 
     /// Collapses the binary subtree at `i` into 8-wide nodes (the largest inner child is opened
-    /// until a node has eight children); returns its reference.
-    fn collapse(&self, i: u32, tris: &[[[f64; 3]; 3]], order: &[u32], nodes: &mut Vec<Node>) -> u32 {
+    /// until a node has eight children); returns its reference. Leaves append their primitives to
+    /// `slots`, padded to `LEAF_SIZE` with `None`.
+    fn collapse(
+        &self,
+        i: u32,
+        tris: &[[[f64; 3]; 3]],
+        order: &[u32],
+        nodes: &mut Vec<Node>,
+        slots: &mut Vec<Option<u32>>,
+    ) -> u32 {
         let b = self.bin[i as usize];
         if b.left == NONE {
-            return LEAF | b.right;
+            let leaf = slots.len() / LEAF_SIZE;
+            slots.extend(order[b.first as usize..(b.first + b.count) as usize].iter().map(|&t| Some(t)));
+            slots.resize(LEAF_SIZE * (leaf + 1), None);
+            return LEAF | (b.count - 1) << COUNT_SHIFT | leaf as u32;
         }
         let mut kids = [NONE; WIDTH];
         (kids[0], kids[1]) = (b.left, b.right);
@@ -515,8 +567,8 @@ impl Build<'_> {
         for (j, &kid) in kids[..count].iter().enumerate() {
             let k = &self.bin[kid as usize];
             let (lo, hi) = to_f32(&k.bounds);
-            let slots = &order[k.first as usize..(k.first + k.count) as usize];
-            let (n, r, t) = cylinder(tris, slots, box_centre(lo, hi));
+            let members = &order[k.first as usize..(k.first + k.count) as usize];
+            let (n, r, t) = cylinder(tris, members, box_centre(lo, hi));
             for a in 0..3 {
                 node.lo[a][j] = lo[a];
                 node.hi[a][j] = hi[a];
@@ -524,7 +576,7 @@ impl Build<'_> {
             }
             node.r[j] = r;
             node.t[j] = t;
-            node.child[j] = self.collapse(kid, tris, order, nodes);
+            node.child[j] = self.collapse(kid, tris, order, nodes, slots);
         }
         nodes[me] = node;
         me as u32
@@ -532,9 +584,10 @@ impl Build<'_> {
 }
 
 impl Bvh {
-    /// Builds the tree over triangles; returns it and the slot order (slot -> triangle).
-    /// `tris` must be non-empty, finite and hold fewer than `MAX_PRIMITIVES` triangles.
-    pub(crate) fn build(tris: &[[[f64; 3]; 3]]) -> (Bvh, Vec<u32>) {
+    /// Builds the tree over triangles; returns it and the triangle in each slot (`None`: padding
+    /// of a leaf with fewer than `LEAF_SIZE`). `tris` must be non-empty, finite and hold fewer
+    /// than `MAX_PRIMITIVES` triangles.
+    pub(crate) fn build(tris: &[[[f64; 3]; 3]]) -> (Bvh, Vec<Option<u32>>) {
         debug_assert!(!tris.is_empty() && tris.len() < MAX_PRIMITIVES);
         let boxes: Vec<Aabb> = tris.iter().map(|t| crate::vec3::bounds(t)).collect();
         let boxes = &boxes[..];
@@ -545,11 +598,11 @@ impl Bvh {
         let mut order: Vec<u32> = (0..boxes.len() as u32).collect();
         let mut build = Build { boxes, centroids: &centroids, bin: Vec::with_capacity(2 * boxes.len()) };
         let top = build.node(&mut order, 0, 0);
-        let mut nodes = Vec::with_capacity(boxes.len() / 2 + 1);
-        let root = build.collapse(top, tris, &order, &mut nodes);
+        let (mut nodes, mut slots) = (Vec::new(), Vec::with_capacity(2 * boxes.len()));
+        let root = build.collapse(top, tris, &order, &mut nodes, &mut slots);
         let bounds = build.bin[top as usize].bounds;
         let coord = bounds.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
-        (Bvh { nodes, root, bounds, coord }, order)
+        (Bvh { nodes, root, bounds, coord }, slots)
     }
 
     /// Bounding box of all primitives.
@@ -562,13 +615,13 @@ impl Bvh {
         self.nodes.len() * std::mem::size_of::<Node>()
     }
 
-    /// Visits every primitive that can lie within the current bound of `x`, nearer boxes first.
+    /// Visits every leaf that can lie within the current bound of `x`, nearer boxes first.
     ///
-    /// `bound` is a squared distance; `test(slot, bound)` examines one primitive slot and returns
-    /// the new bound (the squared distance at or below which a primitive is still of interest).
-    /// A box is skipped only when its true squared distance to `x` exceeds the bound.
+    /// `bound` is a squared distance; `test(leaf, count, bound)` examines the `count` primitives of
+    /// leaf `leaf` (slots `LEAF_SIZE * leaf..`) and returns the new bound. A box is skipped only
+    /// when its true squared distance to `x` exceeds the bound.
     #[inline(always)]
-    pub(crate) fn nearest(&self, x: [f64; 3], bound: f64, test: impl FnMut(usize, f64) -> f64) {
+    pub(crate) fn nearest(&self, x: [f64; 3], bound: f64, test: impl FnMut(usize, usize, Bound) -> Bound) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx") {
@@ -588,7 +641,7 @@ impl Bvh {
     /// The CPU must support AVX.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    unsafe fn nearest_avx(&self, x: [f64; 3], bound: f64, test: impl FnMut(usize, f64) -> f64) {
+    unsafe fn nearest_avx(&self, x: [f64; 3], bound: f64, test: impl FnMut(usize, usize, Bound) -> Bound) {
         self.traverse::<AVX>(x, bound, test);
     }
 
@@ -611,13 +664,19 @@ impl Bvh {
 
     /// The traversal of `nearest` with the lane kernel `ISA` (see `visit`).
     #[inline(always)]
-    fn traverse<const ISA: u8>(&self, x: [f64; 3], mut bound: f64, mut test: impl FnMut(usize, f64) -> f64) {
+    fn traverse<const ISA: u8>(
+        &self,
+        x: [f64; 3],
+        bound: f64,
+        mut test: impl FnMut(usize, usize, Bound) -> Bound,
+    ) {
         if self.root & LEAF != 0 {
-            test((self.root & !LEAF) as usize, bound);
+            let (leaf, count) = split_leaf(self.root);
+            test(leaf, count, Bound::new(bound));
             return;
         }
         let q = self.query(x);
-        let mut b32 = bound_f32(bound);
+        let mut bound = Bound::new(bound);
         // Entries 0..top are always initialised (pushes write at most at `top` before it grows),
         // and top stays below STACK (see its bound), so the mask never wraps.
         let mut stack = [MaybeUninit::<(u32, f32)>::uninit(); STACK];
@@ -629,8 +688,8 @@ impl Bvh {
         let mut r = self.root;
         loop {
             let n = &self.nodes[r as usize];
-            let (d, hits, leaves) = visit::<ISA>(n, &q, b32);
-            // Inner children are pushed, nearest on top; leaves are tested at once.
+            let (d, hits, leaves) = visit::<ISA>(n, &q, bound.f32);
+            // Inner children are pushed, nearest on top; leaves are tested at once, nearest first.
             let mut inner = hits & !leaves;
             let pushed = top;
             while inner != 0 {
@@ -648,11 +707,11 @@ impl Bvh {
             }
             let mut leaves = hits & leaves;
             while leaves != 0 {
-                let i = leaves.trailing_zeros() as usize & (WIDTH - 1);
-                leaves &= leaves - 1;
-                if d[i] <= b32 {
-                    bound = test((n.child[i] & !LEAF) as usize, bound);
-                    b32 = bound_f32(bound);
+                let i = nearest_lane(leaves, &d);
+                leaves &= !(1 << i);
+                if d[i] <= bound.f32 {
+                    let (leaf, count) = split_leaf(n.child[i]);
+                    bound = test(leaf, count, bound);
                 }
             }
             loop {
@@ -661,7 +720,7 @@ impl Bvh {
                 }
                 top -= 1;
                 let (c, dist) = read(&stack, top);
-                if dist <= b32 {
+                if dist <= bound.f32 {
                     r = c;
                     break;
                 }
@@ -739,14 +798,16 @@ mod tests {
     }
 
     /// The nearest triangle through `traverse::<ISA>`: (squared distance, slot).
-    fn nearest<const ISA: u8>(bvh: &Bvh, tris: &[Triangle], x: [f64; 3]) -> (f64, usize) {
+    fn nearest<const ISA: u8>(bvh: &Bvh, tris: &[Option<Triangle>], x: [f64; 3]) -> (f64, usize) {
         let mut best = (f64::INFINITY, usize::MAX);
-        bvh.traverse::<ISA>(x, f64::INFINITY, |slot, bound| {
-            let (c, _) = tris[slot].closest(x);
-            let d2 = (0..3).map(|k| (x[k] - c[k]) * (x[k] - c[k])).sum::<f64>();
-            if d2 < best.0 || (d2 == best.0 && slot < best.1) {
-                best = (d2, slot);
-                return d2 * (1.0 + 1e-12);
+        bvh.traverse::<ISA>(x, f64::INFINITY, |leaf, count, mut bound| {
+            for (slot, t) in tris.iter().enumerate().skip(LEAF_SIZE * leaf).take(count) {
+                let (c, _) = t.unwrap().closest(x);
+                let d2 = (0..3).map(|k| (x[k] - c[k]) * (x[k] - c[k])).sum::<f64>();
+                if d2 < best.0 || (d2 == best.0 && slot < best.1) {
+                    best = (d2, slot);
+                    bound = Bound::new(d2 * (1.0 + 1e-12));
+                }
             }
             bound
         });
@@ -757,16 +818,19 @@ mod tests {
     fn every_kernel_finds_the_brute_force_nearest() {
         let corners = soup();
         let (bvh, order) = Bvh::build(&corners);
-        let tris: Vec<Triangle> = order
+        let tris: Vec<Option<Triangle>> = order
             .iter()
-            .map(|&i| {
-                let [a, b, c] = corners[i as usize];
-                Triangle::new(a, b, c, i)
+            .map(|i| {
+                i.map(|i| {
+                    let [a, b, c] = corners[i as usize];
+                    Triangle::new(a, b, c, i)
+                })
             })
             .collect();
+        assert_eq!(tris.iter().flatten().count(), corners.len());
         for x in points() {
             let mut want = (f64::INFINITY, usize::MAX);
-            for (slot, t) in tris.iter().enumerate() {
+            for (slot, t) in tris.iter().enumerate().filter_map(|(s, t)| Some((s, t.as_ref()?))) {
                 let (c, _) = t.closest(x);
                 let d2 = (0..3).map(|k| (x[k] - c[k]) * (x[k] - c[k])).sum::<f64>();
                 if d2 < want.0 {

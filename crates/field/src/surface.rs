@@ -4,11 +4,13 @@
 use meshmatch_mesh::Surface;
 use rayon::prelude::*;
 
-use crate::bvh::{Bvh, MAX_PRIMITIVES};
+use crate::bvh::{Bound, Bvh, LEAF_SIZE, MAX_PRIMITIVES, nearest_lane};
 use crate::error::check_finite;
-use crate::triangle::{Feature, Prism, Triangle};
+use crate::triangle::{Feature, LANES, Prisms, Triangle};
 use crate::vec3::{add, cross, dot, normalize, scale, sub};
 use crate::{DistanceField, Error, Hit};
+
+const _: () = assert!(LANES == LEAF_SIZE, "one Prisms per leaf");
 
 /// Relative slack on the pruning bound: boxes within it are still searched, so rounding in the box
 /// distance can never hide a triangle that ties or beats the best one.
@@ -18,10 +20,10 @@ const SLACK: f64 = 1.0 + 1e-12;
 #[derive(Clone, Debug)]
 pub struct SurfaceField {
     bvh: Bvh,
-    /// Triangles in leaf order.
+    /// Triangles in leaf order, `LEAF_SIZE` slots per leaf (unused slots repeat its last triangle).
     tris: Vec<Triangle>,
-    /// Their bounding planes, for a cheap lower bound before the exact test.
-    prisms: Vec<Prism>,
+    /// Per leaf: its triangles' bounding planes, for a cheap lower bound before the exact test.
+    prisms: Vec<Prisms>,
     /// Largest absolute vertex coordinate (scales the rounding margin of the planes).
     coord: f64,
     /// Per original triangle: its slot in `tris`.
@@ -72,13 +74,18 @@ impl SurfaceField {
         let (face_normals, edge_normals, vertex_normals, signed) = pseudonormals(vertices, &faces, &prepared);
         let corners: Vec<[[f64; 3]; 3]> = faces.iter().map(|f| f.map(|i| vertices[i as usize])).collect();
         let (bvh, order) = Bvh::build(&corners);
-        let tris: Vec<Triangle> = order.iter().map(|&i| prepared[i as usize]).collect();
-        let prisms = tris.iter().map(Prism::new).collect();
-        let coord = vertices.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-        let mut slots = vec![0u32; order.len()];
-        for (slot, &i) in order.iter().enumerate() {
-            slots[i as usize] = slot as u32;
+        let mut slots = vec![0u32; faces.len()];
+        let mut tris = Vec::with_capacity(order.len());
+        let mut prisms = Vec::with_capacity(order.len() / LEAF_SIZE);
+        for (leaf, members) in order.chunks(LEAF_SIZE).enumerate() {
+            let used: Vec<Triangle> = members.iter().flatten().map(|&i| prepared[i as usize]).collect();
+            for (lane, &i) in members.iter().flatten().enumerate() {
+                slots[i as usize] = (LEAF_SIZE * leaf + lane) as u32;
+            }
+            prisms.push(Prisms::new(&used));
+            tris.extend((0..LEAF_SIZE).map(|lane| used[lane.min(used.len() - 1)]));
         }
+        let coord = vertices.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
         Ok(SurfaceField {
             bvh,
             tris,
@@ -113,8 +120,9 @@ impl SurfaceField {
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         self.bvh.memory_bytes()
-            + self.tris.len() * (size_of::<Triangle>() + size_of::<Prism>() + 4)
-            + self.faces.len() * (12 + 24 + 72)
+            + self.tris.len() * size_of::<Triangle>()
+            + self.prisms.len() * size_of::<Prisms>()
+            + self.faces.len() * (4 + 12 + 24 + 72)
             + self.vertex_normals.len() * 24
     }
 
@@ -122,7 +130,7 @@ impl SurfaceField {
     #[doc(hidden)]
     pub fn brute_force(&self, x: [f64; 3]) -> (f64, [f64; 3], usize) {
         let mut best = (f64::INFINITY, [0.0; 3], usize::MAX);
-        for t in &self.tris {
+        for t in self.slots.iter().map(|&slot| &self.tris[slot as usize]) {
             let (c, _) = t.closest(x);
             let d2 = dist2(x, c);
             let id = t.id as usize;
@@ -154,15 +162,22 @@ struct Best {
 impl Best {
     /// Examines triangle `t`; returns the new pruning bound (`bound` when `t` is not closer).
     #[inline(always)]
-    fn test(&mut self, t: &Triangle, x: [f64; 3], bound: f64) -> f64 {
+    fn test(&mut self, t: &Triangle, x: [f64; 3], bound: Bound) -> Bound {
         let (c, f) = t.closest(x);
         let d2 = dist2(x, c);
         if d2 < self.d2 || (d2 == self.d2 && t.id < self.id) {
             *self = Best { d2, c, f, id: t.id };
-            return d2 * SLACK;
+            return Bound::new(d2 * SLACK);
         }
         bound
     }
+}
+
+/// Whether a lower bound does not exclude a triangle: not above the bound (a NaN bound is no
+/// reason to skip).
+#[inline(always)]
+fn not_beyond(lower: f32, bound: f32) -> bool {
+    lower.partial_cmp(&bound) != Some(std::cmp::Ordering::Greater)
 }
 
 #[inline(always)]
@@ -201,25 +216,42 @@ impl DistanceField for SurfaceField {
         // The hint's triangle first: its distance bounds the search from the start. Every triangle
         // within the bound is still examined, so the result does not depend on the hint.
         let (bound, hinted) = match self.slots.get(hint) {
-            Some(&slot) => (best.test(&self.tris[slot as usize], x, f64::INFINITY), slot as usize),
+            Some(&slot) => {
+                (best.test(&self.tris[slot as usize], x, Bound::new(f64::INFINITY)).f64, slot as usize)
+            }
             None => (f64::INFINITY, usize::MAX),
         };
         // A triangle whose planes put it beyond the bound is skipped before the exact test; the
-        // margin covers the rounding of the planes and of closest points, 1e-12 of the largest
-        // coordinate (infinite, i.e. no skipping, where coordinates are too large to square).
+        // margin covers the rounding of the planes, of their f32 evaluation and of closest points
+        // (infinite, i.e. no skipping, where coordinates are too large to square in f32).
         let big = x.iter().fold(self.coord, |m, v| m.max(v.abs()));
-        let margin = if big < 1e150 { 1e-12 * big + f64::MIN_POSITIVE } else { f64::INFINITY };
+        let (x32, margin) = (x.map(|v| v as f32), Prisms::margin(big));
         // The hint's triangle is already in `best`: measuring it again could change nothing.
         self.bvh.nearest(
             x,
             bound,
             #[inline(always)]
-            |slot, bound| {
-                if slot == hinted || self.prisms[slot].lower_bound(x, margin) > bound {
-                    bound
-                } else {
-                    best.test(&self.tris[slot], x, bound)
+            |leaf, count, mut bound| {
+                let lower = self.prisms[leaf].lower_bounds(x32, margin);
+                // The used lanes not provably beyond the bound, but not the hint's triangle;
+                // nearest first.
+                let mut todo = 0u32;
+                for (lane, &lower) in lower.iter().enumerate() {
+                    todo |= u32::from(not_beyond(lower, bound.f32)) << lane;
                 }
+                todo &= (1 << count) - 1;
+                let h = hinted.wrapping_sub(LEAF_SIZE * leaf);
+                if h < LEAF_SIZE {
+                    todo &= !(1 << h);
+                }
+                while todo != 0 {
+                    let lane = nearest_lane(todo, &lower);
+                    todo &= !(1 << lane);
+                    if not_beyond(lower[lane], bound.f32) {
+                        bound = best.test(&self.tris[LEAF_SIZE * leaf + lane], x, bound);
+                    }
+                }
+                bound
             },
         );
         self.finish(x, best.d2, best.c, best.id as usize, best.f)

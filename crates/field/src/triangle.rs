@@ -121,73 +121,109 @@ fn closest_on_segment(p: [f64; 3], s: [f64; 3], e: [f64; 3], edge: u8) -> ([f64;
     }
 }
 
-/// Four planes of a triangle for a cheap lower bound of its distance: its own plane (unit normal
-/// n) and, per edge, the plane through the edge perpendicular to it (unit outward normal
-/// mₑ = normalize(edge × n)). Coefficients `w[k][j]` (k: x, y, z, offset; j: plane, edge 0, 1, 2)
-/// so that ℓⱼ(p) = w₀ⱼ p₀ + w₁ⱼ p₁ + w₂ⱼ p₂ + w₃ⱼ vanishes on plane j; the triangle lies where
-/// ℓ₀ = 0 and every ℓₑ ≤ 0 (up to rounding, covered by the margin). 128 bytes, two cache lines.
+/// Four planes of each triangle of a leaf (up to `LANES`) for a cheap lower bound of their
+/// distances: its own plane (unit normal n) and, per edge, the plane through the edge
+/// perpendicular to it (unit outward normal mₑ = normalize(edge × n)). Coefficients
+/// `w[j][k][lane]` (j: plane, edge 0, 1, 2; k: x, y, z, offset), computed in f64 and rounded to
+/// f32, so that ℓⱼ(p) = w₀ p₀ + w₁ p₁ + w₂ p₂ + w₃ vanishes on plane j; the triangle lies where
+/// ℓ₀ = 0 and every ℓₑ ≤ 0 (up to rounding, covered by the margin). The lanes side by side, so
+/// that the four bounds are computed together in SIMD; 256 bytes, four cache lines.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
-pub(crate) struct Prism {
-    w: [[f64; 4]; 4],
+pub(crate) struct Prisms {
+    w: [[[f32; LANES]; 4]; 4],
 }
 
-impl Prism {
-    /// The planes of `t`; all zero (lower bound 0, never pruning) when `t` is degenerate.
-    pub(crate) fn new(t: &Triangle) -> Prism {
-        let mut w = [[0.0; 4]; 4];
-        if t.degenerate {
-            return Prism { w };
-        }
-        let n = normalize(cross(sub(t.b, t.a), sub(t.c, t.a)));
-        let planes = [
-            (n, t.a),
-            (normalize(cross(sub(t.b, t.a), n)), t.a),
-            (normalize(cross(sub(t.c, t.b), n)), t.b),
-            (normalize(cross(sub(t.a, t.c), n)), t.c),
-        ];
-        for (j, (m, v)) in planes.into_iter().enumerate() {
-            for k in 0..3 {
-                w[k][j] = m[k];
+/// Triangles per [`Prisms`].
+pub(crate) const LANES: usize = 4;
+
+/// The f32 evaluation of a plane errs by at most this many units of 2⁻²⁴ of the largest
+/// coordinate (query or vertex) against the f64 plane at the unrounded query (see
+/// [`Prisms::margin`]).
+const F32_ERROR: f64 = 32.0;
+
+impl Prisms {
+    /// The planes of up to `LANES` triangles; a degenerate triangle's (and an unused lane's) are all
+    /// zero: lower bound 0, never pruning.
+    pub(crate) fn new(tris: &[Triangle]) -> Prisms {
+        debug_assert!(tris.len() <= LANES);
+        let mut w = [[[0.0; LANES]; 4]; 4];
+        for (lane, t) in tris.iter().enumerate() {
+            for (j, plane) in planes(t).iter().enumerate() {
+                for k in 0..4 {
+                    w[j][k][lane] = plane[k] as f32;
+                }
             }
-            w[3][j] = -dot(m, v);
         }
-        // The vertices must lie on the planes' inner side to within 1e-14 of their coordinates
-        // (a hundredth of the query margin); a nearly degenerate triangle's normal may miss that
-        // (its direction errs by ~1e-16 / sin of the smallest angle), and then it is never skipped.
-        let prism = Prism { w };
-        let scale = [t.a, t.b, t.c].iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-        let tol = 1e-14 * scale + f64::MIN_POSITIVE;
-        let fits = [t.a, t.b, t.c].iter().all(|&v| {
-            let l = prism.planes(v);
-            l[0].abs() <= tol && l[1] <= tol && l[2] <= tol && l[3] <= tol
-        });
-        if fits { prism } else { Prism { w: [[0.0; 4]; 4] } }
+        Prisms { w }
     }
 
-    /// The four ℓⱼ(p).
-    #[inline(always)]
-    fn planes(&self, p: [f64; 3]) -> [f64; 4] {
-        let w = &self.w;
-        std::array::from_fn(|j| w[0][j] * p[0] + w[1][j] * p[1] + w[2][j] * p[2] + w[3][j])
+    /// The margin of [`Prisms::lower_bounds`] for a query whose largest absolute coordinate,
+    /// or the surface's if larger, is `big`: the f64 margin 1e-12 `big` (the rounding of the f64
+    /// planes at the vertices and of closest points, see docs/field.md) plus the error of the
+    /// f32 evaluation, rounded up; infinite (no pruning) from 1e18, where f32 squares could
+    /// overflow.
+    pub(crate) fn margin(big: f64) -> f32 {
+        if big >= 1e18 {
+            return f32::INFINITY;
+        }
+        let m = (1e-12 + F32_ERROR * f64::from(f32::EPSILON) / 2.0) * big + 1e-30;
+        let f = m as f32;
+        if f64::from(f) < m { f.next_up() } else { f }
     }
 
-    /// A lower bound of the squared distance from `p` to the triangle: (|ℓ₀| − m)₊² + (maxₑ ℓₑ − m)₊²,
-    /// the squared distance to the slab |ℓ₀| ≤ m cut by the half-space ℓₑ ≤ m (the planes are
-    /// perpendicular), which holds the triangle and its rounded closest points when `margin` m
-    /// exceeds the rounding of ℓ at the vertices and at `p` (see docs/field.md). An infinite
+    /// A lower bound of the squared distance from `p` (`p32`: `p` rounded to f32) to each lane's
+    /// triangle: (|ℓ₀| − m)₊² + (maxₑ ℓₑ − m)₊² in f32, the squared distance to the slab |ℓ₀| ≤ m cut
+    /// by the half-space ℓₑ ≤ m (the planes are perpendicular), which holds the triangle and its
+    /// rounded closest points when `margin` m is [`Prisms::margin`]; the f32 rounding of the
+    /// squares and their sum raises it by at most (1 + 2⁻²⁴)⁴ (see docs/field.md). An infinite
     /// margin gives 0; so does a NaN ℓ, except through `max` where it could hide a larger ℓₑ,
     /// which cannot happen: NaN needs an overflow, and the margin is infinite before that.
     #[inline(always)]
-    pub(crate) fn lower_bound(&self, p: [f64; 3], margin: f64) -> f64 {
-        let l = self.planes(p);
-        // Plain comparisons (one `maxsd` each): a NaN operand gives the smaller, i.e. safe, bound.
-        let pos = |v: f64| if v > 0.0 { v } else { 0.0 };
-        let max = |a: f64, b: f64| if a > b { a } else { b };
-        let h = pos(l[0].abs() - margin);
-        let s = pos(max(max(l[1], l[2]), l[3]) - margin);
-        h * h + s * s
+    pub(crate) fn lower_bounds(&self, p32: [f32; 3], margin: f32) -> [f32; LANES] {
+        let w = &self.w;
+        let p = p32;
+        let l: [[f32; LANES]; 4] = std::array::from_fn(|j| {
+            std::array::from_fn(|i| w[j][0][i] * p[0] + w[j][1][i] * p[1] + w[j][2][i] * p[2] + w[j][3][i])
+        });
+        // Plain comparisons (one `maxps` each): a NaN operand gives the smaller, i.e. safe, bound.
+        let pos = |v: f32| if v > 0.0 { v } else { 0.0 };
+        let max = |a: f32, b: f32| if a > b { a } else { b };
+        std::array::from_fn(|i| {
+            let h = pos(l[0][i].abs() - margin);
+            let s = pos(max(max(l[1][i], l[2][i]), l[3][i]) - margin);
+            h * h + s * s
+        })
     }
+}
+
+/// The four planes of `t` (`[j][k]` as in [`Prisms`]); all zero when `t` is degenerate or its
+/// vertices miss its planes (see below).
+fn planes(t: &Triangle) -> [[f64; 4]; 4] {
+    let mut w = [[0.0; 4]; 4];
+    if t.degenerate {
+        return w;
+    }
+    let n = normalize(cross(sub(t.b, t.a), sub(t.c, t.a)));
+    let planes = [
+        (n, t.a),
+        (normalize(cross(sub(t.b, t.a), n)), t.a),
+        (normalize(cross(sub(t.c, t.b), n)), t.b),
+        (normalize(cross(sub(t.a, t.c), n)), t.c),
+    ];
+    for (j, (m, v)) in planes.into_iter().enumerate() {
+        w[j] = [m[0], m[1], m[2], -dot(m, v)];
+    }
+    // The vertices must lie on the planes' inner side to within 1e-14 of their coordinates
+    // (a hundredth of the query margin); a nearly degenerate triangle's normal may miss that
+    // (its direction errs by ~1e-16 / sin of the smallest angle), and then it is never skipped.
+    let scale = [t.a, t.b, t.c].iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    let tol = 1e-14 * scale + f64::MIN_POSITIVE;
+    let fits = [t.a, t.b, t.c].iter().all(|&v| {
+        let l = w.map(|c| c[0] * v[0] + c[1] * v[1] + c[2] * v[2] + c[3]);
+        l[0].abs() <= tol && l[1] <= tol && l[2] <= tol && l[3] <= tol
+    });
+    if fits { w } else { [[0.0; 4]; 4] }
 }
 
 #[cfg(test)]
@@ -212,7 +248,11 @@ mod tests {
         assert!(tris[4].is_degenerate());
         let mut tight = 0;
         for (i, t) in tris.iter().enumerate() {
-            let prism = Prism::new(t);
+            // The triangle in lane i % LANES, after other triangles.
+            let mut leaf = vec![tris[(i + 1) % tris.len()]; i % LANES];
+            leaf.push(*t);
+            let lane = leaf.len() - 1;
+            let prism = Prisms::new(&leaf);
             let scale = [t.a, t.b, t.c].iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
             for k in 0..2000 {
                 let f = k as f64;
@@ -221,18 +261,20 @@ mod tests {
                     t.a[1] + 3.0 * (0.23 * f + 1.0).cos(),
                     t.a[2] + 2.0 * (0.11 * f).sin() * (0.05 * f).cos(),
                 ];
-                let margin = 1e-12 * p.iter().fold(scale, |m, v| m.max(v.abs()));
-                let (lb, d2) = (prism.lower_bound(p, margin), exact2(t, p));
-                assert!(lb <= d2 * (1.0 + 1e-12), "triangle {i}, {p:?}: bound {lb} above {d2}");
+                let margin = Prisms::margin(p.iter().fold(scale, |m, v| m.max(v.abs())));
+                let lb = f64::from(prism.lower_bounds(p.map(|v| v as f32), margin)[lane]);
+                let d2 = exact2(t, p);
+                assert!(lb <= d2 * (1.0 + 1e-6), "triangle {i}, {p:?}: bound {lb} above {d2}");
                 if i == 4 {
                     assert_eq!(lb, 0.0);
                 }
-                if (d2 - lb).abs() <= 1e-9 * d2 {
+                // Tight: the distance less the margin and the f32 rounding (at most the margin).
+                if d2.sqrt() - lb.sqrt() <= 2.0 * f64::from(margin) + 1e-6 * d2.sqrt() {
                     tight += 1;
                 }
             }
         }
-        // Off the vertex regions the bound is the distance itself.
+        // Off the vertex regions the bound is the distance itself, less the margin.
         assert!(tight > 2000, "{tight}");
     }
 }
