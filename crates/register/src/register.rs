@@ -419,6 +419,9 @@ fn principal_axes_init(
 ) -> Result<Similarity, Error> {
     const KEEP: f64 = 0.8;
     const REFINED: usize = 6;
+    // Candidates scoring above this multiple of the best as they stand are not refined: a wrong
+    // orientation of a long shape scores ~10x the right one, near-symmetric ones within ~1.1x.
+    const SCREEN: f64 = 3.0;
     let patient: Vec<[f64; 3]> = terms.iter().flat_map(|t| t.patient_points.iter().copied()).collect();
     if patient.is_empty() {
         return Err(Error::Invalid(
@@ -440,7 +443,8 @@ fn principal_axes_init(
     let mut ctx = Context::new(atlas, &sub_terms, opts);
     let short = LmOptions { max_iterations: 8, ..opts.lm.clone() };
     let sym_weight = opts.symmetric_weight.max(1.0);
-    // Screen every candidate by its score as it stands, then refine the most promising few.
+    // Screen every candidate by its score as it stands, then refine the most promising few (at most
+    // REFINED, within SCREEN times the best).
     let mut screened: Vec<(f64, usize, Composite)> = Vec::new();
     for (k, cand) in candidates.into_iter().enumerate() {
         let mut c = composite.clone();
@@ -449,6 +453,8 @@ fn principal_axes_init(
         screened.push((ctx.score(&c, KEEP)?, k, c));
     }
     screened.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let bound = SCREEN * screened.first().map_or(0.0, |s| s.0);
+    screened.retain(|s| s.0 <= bound);
     screened.truncate(REFINED);
     let mut best: Option<(f64, Similarity)> = None;
     for (_, _, mut c) in screened {
