@@ -95,12 +95,8 @@ impl OctreeSpline {
     pub fn jacobian(&self, p: [f64; 3]) -> [[f64; 3]; 3] {
         let mut w = Vec::with_capacity(32);
         self.octree.weights(p, &mut w);
-        self.jacobian_from(&w)
-    }
-
-    pub(crate) fn jacobian_from(&self, w: &[(u32, f64, [f64; 3])]) -> [[f64; 3]; 3] {
         let mut j = crate::vec3::IDENTITY;
-        for &(d, _, g) in w {
+        for &(d, _, g) in &w {
             let v = self.displacements[d as usize];
             for a in 0..3 {
                 for b in 0..3 {

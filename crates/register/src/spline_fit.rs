@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use crate::Error;
 use crate::levenberg_marquardt::{Jacobian, LmOptions, LmReport, Problem, Structure, solve};
-use crate::octree::Octree;
+use crate::octree::{Octree, trilinear, trilinear_gradient};
 use crate::spline::OctreeSpline;
 use crate::terms::{Context, Masks, robust_residual};
 use crate::transform::Composite;
@@ -16,12 +16,62 @@ use crate::vec3::*;
 /// Sorted (dof, weight, ∇weight) lists of the octree at one point.
 type Weights = Vec<(u32, f64, [f64; 3])>;
 
-/// Per spline level: weights of every pair and sample, the sparsity structure and the prior.
+/// The free dofs of one leaf (sorted) and, per dof, its coefficient at each of the leaf's 8
+/// corners: the value at corner k is Σ_d coef[d][k]·value(d) (hanging corners expanded).
+struct LeafBasis {
+    dofs: Vec<u32>,
+    coef: Vec<[f64; 8]>,
+    /// Side length of the leaf.
+    side: f64,
+}
+
+impl LeafBasis {
+    fn new(tree: &Octree, l: usize) -> LeafBasis {
+        let corner_dofs = tree.leaf_corner_dofs(l);
+        let mut dofs: Vec<u32> = corner_dofs.iter().map(|e| e.1).collect();
+        dofs.sort_unstable();
+        dofs.dedup();
+        let mut coef = vec![[0.0; 8]; dofs.len()];
+        for &(k, d, w) in &corner_dofs {
+            if let Ok(j) = dofs.binary_search(&d) {
+                coef[j][k] += w;
+            }
+        }
+        LeafBasis { dofs, coef, side: tree.leaf_cell(l).1 }
+    }
+
+    /// The displacement at each corner of the leaf.
+    fn corner_values(&self, displacements: &[[f64; 3]]) -> [[f64; 3]; 8] {
+        let mut u = [[0.0; 3]; 8];
+        for (&d, c) in self.dofs.iter().zip(&self.coef) {
+            let v = displacements[d as usize];
+            for k in 0..8 {
+                for a in 0..3 {
+                    u[k][a] += c[k] * v[a];
+                }
+            }
+        }
+        u
+    }
+}
+
+/// An active fold sample's row: its leaf (the row's template), residual and entries.
+type FoldRow = (u32, f64, Vec<(u32, f64)>);
+
+/// A fold sample: its point, leaf and local coordinates in the leaf.
+struct FoldSample {
+    point: [f64; 3],
+    leaf: u32,
+    t: [f64; 3],
+}
+
+/// Per spline level: weights of every pair, the fold samples, the sparsity structure and the prior.
 pub(crate) struct SplineSetup {
     pair_w: Vec<Weights>,
-    /// Fold sample points and their weights.
-    sample_points: Vec<[f64; 3]>,
-    samples: Vec<Weights>,
+    /// Leaf of each pair: the template of its rows (the rows of a leaf share its dof list).
+    pair_leaf: Vec<u32>,
+    samples: Vec<FoldSample>,
+    leaves: Vec<LeafBasis>,
     structure: Structure,
     prior: Vec<(u32, u32, f64)>,
     fold_coef: f64,
@@ -37,22 +87,26 @@ impl SplineSetup {
             w
         };
         let pair_w: Vec<Weights> = ctx.pairs.par_iter().map(|p| weights_at(ctx.atlas[p.node])).collect();
+        let pair_leaf: Vec<u32> =
+            ctx.pairs.par_iter().map(|p| tree.locate(ctx.atlas[p.node]).0 as u32).collect();
         // Fold samples: the caller's points inside the atlas elements, else every atlas node.
-        let sample_points: Vec<[f64; 3]> = if ctx.opts.fold_bound > 0.0 {
-            if ctx.opts.fold_samples.is_empty() { ctx.atlas.to_vec() } else { ctx.opts.fold_samples.clone() }
-        } else {
-            Vec::new()
+        let sample_points: &[[f64; 3]] = match ctx.opts.fold_bound > 0.0 {
+            true if ctx.opts.fold_samples.is_empty() => ctx.atlas,
+            true => &ctx.opts.fold_samples,
+            false => &[],
         };
-        let samples: Vec<Weights> = sample_points.par_iter().map(|&p| weights_at(p)).collect();
+        let samples: Vec<FoldSample> = sample_points
+            .par_iter()
+            .map(|&point| {
+                let (l, t) = tree.locate(point);
+                FoldSample { point, leaf: l as u32, t }
+            })
+            .collect();
+        let leaves: Vec<LeafBasis> =
+            (0..tree.n_leaves()).into_par_iter().map(|l| LeafBasis::new(tree, l)).collect();
         let n_w: f64 = ctx.pairs.iter().map(|p| ctx.terms[p.term].weight).sum();
         let mut prior_map: BTreeMap<(u32, u32), f64> = BTreeMap::new();
-        let mut cliques: Vec<Vec<u32>> = Vec::with_capacity(tree.n_leaves());
-        for l in 0..tree.n_leaves() {
-            let mut dofs: Vec<u32> = tree.leaf_corner_dofs(l).iter().map(|e| e.1).collect();
-            dofs.sort_unstable();
-            dofs.dedup();
-            cliques.push(dofs);
-        }
+        let mut cliques: Vec<Vec<u32>> = leaves.iter().map(|b| b.dofs.clone()).collect();
         membrane(tree, ctx.opts.smoothness * n_w / tree.size().powi(3), &mut prior_map);
         if ctx.opts.bending > 0.0 {
             let pairs = face_neighbours(tree);
@@ -70,26 +124,29 @@ impl SplineSetup {
             .iter()
             .map(|d| d.iter().flat_map(|&d| (0..3).map(move |a| 3 * d + a)).collect())
             .collect();
-        let expand =
-            |w: &Weights| -> Vec<u32> { w.iter().flat_map(|e| (0..3).map(move |a| 3 * e.0 + a)).collect() };
-        let mut templates: Vec<Vec<u32>> = pair_w.iter().map(expand).collect();
-        templates.extend(samples.iter().map(expand));
+        // Template l is leaf l's dof list: every row of a pair or sample in that leaf has it.
+        let templates = cliques[..tree.n_leaves()].to_vec();
         let structure = Structure::from_cliques(3 * tree.n_dofs(), &cliques, templates);
         let fold_coef = if samples.is_empty() {
             0.0
         } else {
             (ctx.opts.fold_weight * n_w / samples.len() as f64).sqrt() / ctx.opts.fold_bound
         };
-        SplineSetup { pair_w, sample_points, samples, structure, prior, fold_coef }
+        SplineSetup { pair_w, pair_leaf, samples, leaves, structure, prior, fold_coef }
+    }
+
+    /// The displacements at the corners of every leaf.
+    fn corner_values(&self, s: &OctreeSpline) -> Vec<[[f64; 3]; 8]> {
+        self.leaves.par_iter().map(|b| b.corner_values(&s.displacements)).collect()
     }
 
     /// Smallest det(∇W·∇S) over the fold sample points (+∞ without samples).
     pub fn min_det(&self, c: &Composite) -> f64 {
         let s = c.spline.as_ref().expect("spline stage has a spline");
-        self.sample_points
+        let corners = self.corner_values(s);
+        self.samples
             .par_iter()
-            .zip(&self.samples)
-            .map(|(&p, w)| fold_det(c, s, p, w).0)
+            .map(|f| fold_det(c, f, &corners[f.leaf as usize], self.leaves[f.leaf as usize].side).0)
             .reduce(|| f64::INFINITY, f64::min)
     }
 
@@ -206,18 +263,23 @@ fn unit_stiffness() -> [[f64; 8]; 8] {
     k
 }
 
-/// det(∇W(S(p))·∇S(p)), det ∇W(S(p)) and ∇S(p) at a fold sample with octree weights `w`.
-fn fold_det(c: &Composite, s: &OctreeSpline, p: [f64; 3], w: &Weights) -> (f64, f64, M3) {
-    let mut q = p;
-    for &(d, wk, _) in w {
-        let v = s.displacements[d as usize];
-        for k in 0..3 {
-            q[k] += wk * v[k];
+/// det(∇W(S(p))·∇S(p)), det ∇W(S(p)), ∇S(p) and the trilinear weight gradients (in space) at a
+/// fold sample, from the displacements `u` at its leaf's corners and the leaf's side `h`.
+fn fold_det(c: &Composite, f: &FoldSample, u: &[[f64; 3]; 8], h: f64) -> (f64, f64, M3, [[f64; 3]; 8]) {
+    let w = trilinear(f.t);
+    let g = trilinear_gradient(f.t).map(|g| scale(g, 1.0 / h));
+    let mut q = f.point;
+    let mut j = IDENTITY;
+    for k in 0..8 {
+        for a in 0..3 {
+            q[a] += w[k] * u[k][a];
+            for b in 0..3 {
+                j[a][b] += u[k][a] * g[k][b];
+            }
         }
     }
-    let f = s.jacobian_from(w);
     let gw = det(&c.warp.jacobian(q));
-    (gw * det(&f), gw, f)
+    (gw * det(&j), gw, j, g)
 }
 
 struct SplineProblem<'c, 'a> {
@@ -277,7 +339,7 @@ impl Problem for SplineProblem<'_, '_> {
         let mut res = Vec::with_capacity(rows.len() + self.setup.samples.len());
         for (i, (r, row)) in rows.into_iter().enumerate() {
             res.push(r);
-            let t = if row.is_empty() { None } else { Some(i as u32) };
+            let t = if row.is_empty() { None } else { Some(self.setup.pair_leaf[i]) };
             jac.push_row(row, t);
         }
         if self.ctx.has_sym() {
@@ -287,41 +349,44 @@ impl Problem for SplineProblem<'_, '_> {
                     .iter()
                     .flat_map(|&(d, wk, _)| (0..3).map(move |k| (3 * d + k as u32, wk * v[k])));
                 res.push(m.residual);
-                jac.push_row(row, Some(m.pair as u32));
+                jac.push_row(row, Some(self.setup.pair_leaf[m.pair]));
             }
         }
         // Fold penalty: c·(ε − det(∇W·∇S)) where det(∇W·∇S) < ε.
         if self.setup.fold_coef > 0.0 {
             let eps = self.ctx.opts.fold_bound;
-            let np = self.ctx.pairs.len();
             let fc = self.setup.fold_coef;
-            let fold: Vec<(f64, Vec<(u32, f64)>)> = self
+            let corners = self.setup.corner_values(sp);
+            let fold: Vec<FoldRow> = self
                 .setup
-                .sample_points
+                .samples
                 .par_iter()
-                .zip(&self.setup.samples)
-                .map(|(&p, w)| {
-                    let (dt, gw, f) = fold_det(&c, sp, p, w);
+                .filter_map(|f| {
+                    let basis = &self.setup.leaves[f.leaf as usize];
+                    let (dt, gw, j, g) = fold_det(&c, f, &corners[f.leaf as usize], basis.side);
                     if dt >= eps {
-                        return (0.0, Vec::new());
+                        return None;
                     }
                     // ∂det F/∂F = cof F; det ∇W is frozen at the current S(p) (Gauss–Newton).
-                    let cof = cofactor(&f);
-                    let row = w
+                    let cof = cofactor(&j);
+                    let row = basis
+                        .dofs
                         .iter()
-                        .flat_map(|&(d, _, g)| {
-                            (0..3).map(move |k| (3 * d + k as u32, -fc * gw * dot(cof[k], g)))
+                        .zip(&basis.coef)
+                        .flat_map(|(&d, cw)| {
+                            let mut gd = [0.0; 3];
+                            for k in 0..8 {
+                                gd = add(gd, scale(g[k], cw[k]));
+                            }
+                            (0..3).map(move |a| (3 * d + a as u32, -fc * gw * dot(cof[a], gd)))
                         })
                         .collect();
-                    (fc * (eps - dt), row)
+                    Some((f.leaf, fc * (eps - dt), row))
                 })
                 .collect();
-            for (s, (r, row)) in fold.into_iter().enumerate() {
-                if row.is_empty() {
-                    continue;
-                }
+            for (leaf, r, row) in fold {
                 res.push(r);
-                jac.push_row(row, Some((np + s) as u32));
+                jac.push_row(row, Some(leaf));
             }
         }
         Ok(res)
