@@ -689,21 +689,23 @@ impl Bvh {
         loop {
             let n = &self.nodes[r as usize];
             let (d, hits, leaves) = visit::<ISA>(n, &q, bound.f32);
-            // Inner children are pushed, nearest on top; leaves are tested at once, nearest first.
+            // Inner children are pushed, the nearest on top; leaves are tested at once, nearest first.
             let mut inner = hits & !leaves;
-            let pushed = top;
-            while inner != 0 {
-                let i = inner.trailing_zeros() as usize & (WIDTH - 1);
-                inner &= inner - 1;
-                let c = n.child[i];
-                prefetch(&self.nodes[c as usize]);
-                let mut j = top;
-                while j > pushed && read(&stack, j - 1).1 < d[i] {
-                    stack[j & MASK].write(read(&stack, j - 1));
-                    j -= 1;
+            if inner != 0 {
+                let nearest = nearest_lane(inner, &d);
+                inner &= !(1 << nearest);
+                let mut push = |i: usize| {
+                    let c = n.child[i];
+                    prefetch(&self.nodes[c as usize]);
+                    stack[top & MASK].write((c, d[i]));
+                    top += 1;
+                };
+                while inner != 0 {
+                    let i = inner.trailing_zeros() as usize & (WIDTH - 1);
+                    inner &= inner - 1;
+                    push(i);
                 }
-                stack[j & MASK].write((c, d[i]));
-                top += 1;
+                push(nearest);
             }
             let mut leaves = hits & leaves;
             while leaves != 0 {
