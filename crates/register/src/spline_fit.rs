@@ -58,6 +58,9 @@ impl LeafBasis {
 /// An active fold sample's row: its leaf (the row's template), residual and entries.
 type FoldRow = (u32, f64, Vec<(u32, f64)>);
 
+/// Sub-cells per axis of a leaf whose first fold samples screen the leaf.
+const FOLD_BINS: usize = 3;
+
 /// A fold sample: its point, leaf and local coordinates in the leaf.
 struct FoldSample {
     point: [f64; 3],
@@ -65,12 +68,25 @@ struct FoldSample {
     t: [f64; 3],
 }
 
+/// The fold samples sorted by leaf and by sub-cell of their leaf. Per evaluation only the first
+/// sample of each sub-cell is evaluated, and a leaf's samples are all evaluated only when its
+/// sub-cells' smallest det(∇W·∇S) is below ε + max(spread, ε) (spread: largest minus smallest):
+/// a leaf skipped has no sample below ε unless det varies within a sub-cell by more than across
+/// its sub-cells and by more than ε.
+struct FoldSamples {
+    samples: Vec<FoldSample>,
+    /// Start of each sub-cell in `samples`, plus the end.
+    bin_start: Vec<u32>,
+    /// Per leaf, its first sub-cell in `bin_start`, plus the end.
+    leaf_bins: Vec<u32>,
+}
+
 /// Per spline level: weights of every pair, the fold samples, the sparsity structure and the prior.
 pub(crate) struct SplineSetup {
     pair_w: Vec<Weights>,
     /// Leaf of each pair: the template of its rows (the rows of a leaf share its dof list).
     pair_leaf: Vec<u32>,
-    samples: Vec<FoldSample>,
+    fold: FoldSamples,
     leaves: Vec<LeafBasis>,
     structure: Structure,
     prior: Vec<(u32, u32, f64)>,
@@ -95,13 +111,33 @@ impl SplineSetup {
             true => &ctx.opts.fold_samples,
             false => &[],
         };
-        let samples: Vec<FoldSample> = sample_points
+        // Sorted by leaf and sub-cell: per leaf, the samples are binned in FOLD_BINS³ sub-cells,
+        // whose first samples screen the leaf (see `FoldSamples`).
+        let b = FOLD_BINS as u64;
+        let mut keyed: Vec<(u64, u32, [f64; 3])> = sample_points
             .par_iter()
-            .map(|&point| {
+            .enumerate()
+            .map(|(i, &point)| {
                 let (l, t) = tree.locate(point);
-                FoldSample { point, leaf: l as u32, t }
+                let bin = t.iter().rev().fold(0u64, |k, &x| k * b + ((x * b as f64) as u64).min(b - 1));
+                ((l as u64 * b * b * b + bin) << 32 | i as u64, l as u32, t)
             })
             .collect();
+        keyed.par_sort_unstable_by_key(|k| k.0);
+        let mut fold = FoldSamples { samples: Vec::new(), bin_start: Vec::new(), leaf_bins: vec![0] };
+        let mut last = u64::MAX;
+        for (k, leaf, t) in keyed {
+            if k >> 32 != last {
+                while fold.leaf_bins.len() <= leaf as usize {
+                    fold.leaf_bins.push(fold.bin_start.len() as u32);
+                }
+                fold.bin_start.push(fold.samples.len() as u32);
+                last = k >> 32;
+            }
+            fold.samples.push(FoldSample { point: sample_points[(k & 0xffff_ffff) as usize], leaf, t });
+        }
+        fold.bin_start.push(fold.samples.len() as u32);
+        fold.leaf_bins.resize(tree.n_leaves() + 1, (fold.bin_start.len() - 1) as u32);
         let leaves: Vec<LeafBasis> =
             (0..tree.n_leaves()).into_par_iter().map(|l| LeafBasis::new(tree, l)).collect();
         let n_w: f64 = ctx.pairs.iter().map(|p| ctx.terms[p.term].weight).sum();
@@ -127,12 +163,12 @@ impl SplineSetup {
         // Template l is leaf l's dof list: every row of a pair or sample in that leaf has it.
         let templates = cliques[..tree.n_leaves()].to_vec();
         let structure = Structure::from_cliques(3 * tree.n_dofs(), &cliques, templates);
-        let fold_coef = if samples.is_empty() {
+        let fold_coef = if sample_points.is_empty() {
             0.0
         } else {
-            (ctx.opts.fold_weight * n_w / samples.len() as f64).sqrt() / ctx.opts.fold_bound
+            (ctx.opts.fold_weight * n_w / sample_points.len() as f64).sqrt() / ctx.opts.fold_bound
         };
-        SplineSetup { pair_w, pair_leaf, samples, leaves, structure, prior, fold_coef }
+        SplineSetup { pair_w, pair_leaf, fold, leaves, structure, prior, fold_coef }
     }
 
     /// The displacements at the corners of every leaf.
@@ -144,10 +180,32 @@ impl SplineSetup {
     pub fn min_det(&self, c: &Composite) -> f64 {
         let s = c.spline.as_ref().expect("spline stage has a spline");
         let corners = self.corner_values(s);
-        self.samples
+        self.fold
+            .samples
             .par_iter()
             .map(|f| fold_det(c, f, &corners[f.leaf as usize], self.leaves[f.leaf as usize].side).0)
             .reduce(|| f64::INFINITY, f64::min)
+    }
+
+    /// Per leaf, whether its fold samples must all be evaluated (see [`FoldSamples`]).
+    fn fold_leaves(&self, c: &Composite, corners: &[[[f64; 3]; 8]], eps: f64) -> Vec<bool> {
+        let f = &self.fold;
+        let first: Vec<f64> = f.bin_start[..f.bin_start.len() - 1]
+            .par_iter()
+            .map(|&i| {
+                let s = &f.samples[i as usize];
+                fold_det(c, s, &corners[s.leaf as usize], self.leaves[s.leaf as usize].side).0
+            })
+            .collect();
+        f.leaf_bins
+            .windows(2)
+            .map(|w| {
+                let d = &first[w[0] as usize..w[1] as usize];
+                let lo = d.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = d.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                lo < eps + (hi - lo).max(eps) || d.iter().any(|x| x.is_nan())
+            })
+            .collect()
     }
 
     /// Number of sparse rows of the normal equations (3 per free corner).
@@ -336,7 +394,7 @@ impl Problem for SplineProblem<'_, '_> {
                 (r, row)
             })
             .collect();
-        let mut res = Vec::with_capacity(rows.len() + self.setup.samples.len());
+        let mut res = Vec::with_capacity(rows.len());
         for (i, (r, row)) in rows.into_iter().enumerate() {
             res.push(r);
             let t = if row.is_empty() { None } else { Some(self.setup.pair_leaf[i]) };
@@ -357,10 +415,13 @@ impl Problem for SplineProblem<'_, '_> {
             let eps = self.ctx.opts.fold_bound;
             let fc = self.setup.fold_coef;
             let corners = self.setup.corner_values(sp);
+            let check = self.setup.fold_leaves(&c, &corners, eps);
             let fold: Vec<FoldRow> = self
                 .setup
+                .fold
                 .samples
                 .par_iter()
+                .filter(|f| check[f.leaf as usize])
                 .filter_map(|f| {
                     let basis = &self.setup.leaves[f.leaf as usize];
                     let (dt, gw, j, g) = fold_det(&c, f, &corners[f.leaf as usize], basis.side);
