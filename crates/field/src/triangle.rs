@@ -45,7 +45,7 @@ impl Triangle {
     }
 
     /// Closest point to `p` and the feature it lies on.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn closest(&self, p: [f64; 3]) -> ([f64; 3], Feature) {
         if self.degenerate {
             return self.closest_degenerate(p);
