@@ -137,9 +137,14 @@ fn round_f32(v: f64) -> (f32, f32) {
 /// true one, see `lower_bounds`), plus an absolute 1e-37 for underflow.
 #[inline(always)]
 fn bound_f32(b: f64) -> f32 {
-    let t = b * (1.0 + 4e-6) + 1e-37;
-    let f = t as f32;
-    if f64::from(f) < t { f.next_up() } else { f }
+    f32_up(b * (1.0 + 4e-6) + 1e-37)
+}
+
+/// The least f32 at or above `v` (infinite above f32's range, NaN for NaN).
+#[inline(always)]
+pub(crate) fn f32_up(v: f64) -> f32 {
+    let f = v as f32;
+    if f64::from(f) < v { f.next_up() } else { f }
 }
 
 /// A pruning bound: a squared distance, and in f32 for the lane kernels (see `bound_f32`).
@@ -356,11 +361,7 @@ fn cylinder(tris: &[[[f64; 3]; 3]], slots: &[u32], c: [f32; 3]) -> ([f32; 3], f3
     }
     // The f64 values are within ~1e-15 relative of exact; the padding covers that too.
     let pad = 1e-12 * (coord + r + t) + f64::MIN_POSITIVE;
-    let up = |v: f64| {
-        let f = v as f32;
-        if f64::from(f) < v { f.next_up() } else { f }
-    };
-    (n, up(r + pad), up(t + pad))
+    (n, f32_up(r + pad), f32_up(t + pad))
 }
 
 /// The lane of `mask` (not empty) whose `d` is smallest (by `<`, scanning the lanes upward).

@@ -1,5 +1,6 @@
 //! Exact closest point on one triangle (Ericson's Voronoi-region method), with the feature hit.
 
+use crate::bvh::f32_up;
 use crate::vec3::{axpy, cross, dot, norm2, normalize, sub};
 
 /// The part of a triangle that holds the closest point.
@@ -167,9 +168,7 @@ impl Prisms {
         if big >= 1e18 {
             return f32::INFINITY;
         }
-        let m = (1e-12 + F32_ERROR * f64::from(f32::EPSILON) / 2.0) * big + 1e-30;
-        let f = m as f32;
-        if f64::from(f) < m { f.next_up() } else { f }
+        f32_up((1e-12 + F32_ERROR * f64::from(f32::EPSILON) / 2.0) * big + 1e-30)
     }
 
     /// A lower bound of the squared distance from `p` (`p32`: `p` rounded to f32) to each lane's
