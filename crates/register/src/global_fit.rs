@@ -90,7 +90,7 @@ impl Problem for GlobalProblem<'_, '_> {
             jac.push_row(row.into_iter().enumerate().map(|(k, v)| (k as u32, v)), None);
         }
         if self.ctx.has_sym() {
-            let matches = self.ctx.sym_matches(&moved, self.masks, crate::terms::similarity_of(&c))?;
+            let matches = self.ctx.sym_matches(&c, &moved, self.masks)?;
             let rows: Vec<Vec<f64>> = matches
                 .par_iter()
                 .map(|m| self.derivs(&c, self.s_of[m.pair]).iter().map(|d| dot(m.direction, *d)).collect())

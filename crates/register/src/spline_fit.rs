@@ -401,7 +401,7 @@ impl Problem for SplineProblem<'_, '_> {
             jac.push_row(row, t);
         }
         if self.ctx.has_sym() {
-            for m in self.ctx.sym_matches(&moved, self.masks, None)? {
+            for m in self.ctx.sym_matches(&c, &moved, self.masks)? {
                 let v = mat_vec(&transpose(&per[m.pair].1), m.direction);
                 let row = self.setup.pair_w[m.pair]
                     .iter()

@@ -71,7 +71,7 @@ pub(crate) struct Context<'a> {
 
 /// The similarity `c` is, when it has no warp and no spline: under it the nearest moved node to
 /// a point q is the nearest rest node to the preimage of q (distances all scale by s).
-pub(crate) fn similarity_of(c: &Composite) -> Option<&Similarity> {
+fn similarity_of(c: &Composite) -> Option<&Similarity> {
     let identity = c.warp == Quadratic::identity(c.warp.center, c.warp.length);
     (identity && c.spline.is_none()).then_some(&c.rigid)
 }
@@ -189,9 +189,10 @@ impl<'a> Context<'a> {
     }
 
     /// For every symmetric point of every term, the index (into the pairs) of its nearest moved node.
-    /// When the nodes moved by a similarity `sim`, the rest nodes' field answers at the points'
-    /// preimages; otherwise a tree over the moved nodes is built.
-    fn nearest_nodes(&self, moved: &[[f64; 3]], sim: Option<&Similarity>) -> Result<Vec<Vec<usize>>, Error> {
+    /// `moved` are the pairs' nodes under `c`. When `c` is a similarity, the rest nodes' field
+    /// answers at the points' preimages; otherwise a tree over the moved nodes is built.
+    fn nearest_nodes(&self, c: &Composite, moved: &[[f64; 3]]) -> Result<Vec<Vec<usize>>, Error> {
+        let sim = similarity_of(c);
         let mut out = Vec::with_capacity(self.sym.len());
         for (t, (s, r)) in self.sym.iter().zip(&self.ranges).enumerate() {
             if s.points.is_empty() || r.is_empty() {
@@ -213,11 +214,11 @@ impl<'a> Context<'a> {
     /// The symmetric pairs of the points kept by `masks` that lie beyond their node's hinge radius.
     pub fn sym_matches(
         &self,
+        c: &Composite,
         moved: &[[f64; 3]],
         masks: &Masks,
-        sim: Option<&Similarity>,
     ) -> Result<Vec<SymMatch>, Error> {
-        let nearest = self.nearest_nodes(moved, sim)?;
+        let nearest = self.nearest_nodes(c, moved)?;
         let mut out = Vec::new();
         for (t, (s, near)) in self.sym.iter().zip(&nearest).enumerate() {
             for (k, &pair) in near.iter().enumerate() {
@@ -240,8 +241,8 @@ impl<'a> Context<'a> {
     }
 
     /// |q − T(m)| for every symmetric point, per term.
-    fn sym_distances(&self, moved: &[[f64; 3]], sim: Option<&Similarity>) -> Result<Vec<Vec<f64>>, Error> {
-        let nearest = self.nearest_nodes(moved, sim)?;
+    fn sym_distances(&self, c: &Composite, moved: &[[f64; 3]]) -> Result<Vec<Vec<f64>>, Error> {
+        let nearest = self.nearest_nodes(c, moved)?;
         Ok(self
             .sym
             .iter()
@@ -262,7 +263,7 @@ impl<'a> Context<'a> {
         let sigma: Vec<f64> = self.pairs.iter().map(|p| self.sigma_of(p)).collect();
         let data = robust_keep(&d, &sigma, robust);
         let sym = if self.has_sym() {
-            let sd = self.sym_distances(&moved, similarity_of(c))?;
+            let sd = self.sym_distances(c, &moved)?;
             sd.iter()
                 .zip(&self.ranges)
                 .map(|(dt, r)| {
@@ -284,7 +285,7 @@ impl<'a> Context<'a> {
         let d: Vec<f64> = self.query(&moved).iter().map(|h| h.distance.abs()).collect();
         let mut s = trimmed_mean_sq(&d, keep);
         if self.has_sym() {
-            let all: Vec<f64> = self.sym_distances(&moved, similarity_of(c))?.into_iter().flatten().collect();
+            let all: Vec<f64> = self.sym_distances(c, &moved)?.into_iter().flatten().collect();
             s += trimmed_mean_sq(&all, keep);
         }
         Ok(s)
